@@ -1,0 +1,175 @@
+"""One configuration object for every tunable, filled from YAML, ROS parameters or CLI flags.
+
+The tree of dataclasses below is the single source of truth. ``flatten`` gives the dotted
+names (``observe.edge_threshold``) that the node declares as ROS parameters and that
+``config/tracker.yaml`` nests; ``from_flat`` and ``from_mapping`` fill the same object back.
+Every leaf is a bool, int, float, str or a list of those, so it maps onto a ROS parameter.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+
+class ConfigError(ValueError):
+    """A configuration value or key is wrong; the message names the dotted key."""
+
+
+@dataclasses.dataclass
+class ModelConfig:
+    """Body model sampling (measurement points per part)."""
+
+    interior_points: int = 24
+    outline_points: int = 16
+
+
+@dataclasses.dataclass
+class ObserveConfig:
+    """Per-camera observation: foreground, edges, colour."""
+
+    edge_threshold: float = 0.02
+    min_blob_px: int = 10
+
+
+@dataclasses.dataclass
+class TrackerConfig:
+    """Root of the configuration tree."""
+
+    seed: int = 0
+    particles: int = 200
+    algorithm: str = "hppf"
+    model: ModelConfig = dataclasses.field(default_factory=ModelConfig)
+    observe: ObserveConfig = dataclasses.field(default_factory=ObserveConfig)
+
+
+def _field_types(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def _is_dataclass_type(tp: Any) -> bool:
+    return isinstance(tp, type) and dataclasses.is_dataclass(tp)
+
+
+def flatten(cfg: Any, prefix: str = "") -> dict[str, Any]:
+    """Dotted-name view of a config tree: ``{"observe.edge_threshold": 0.02, ...}``."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(cfg):
+        value = getattr(cfg, f.name)
+        key = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(value):
+            out.update(flatten(value, key + "."))
+        else:
+            out[key] = list(value) if isinstance(value, tuple | list) else value
+    return out
+
+
+def _coerce(key: str, value: Any, tp: Any) -> Any:
+    origin = typing.get_origin(tp)
+    if origin in (list, tuple):
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"{key}: expected a list, got {value!r}")
+        (item_tp, *_rest) = typing.get_args(tp) or (Any,)
+        items = [_coerce(f"{key}[{i}]", v, item_tp) for i, v in enumerate(value)]
+        return items if origin is list else tuple(items)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None:
+            return None
+        return _coerce(key, value, args[0])
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key}: expected true/false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key}: expected an integer, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{key}: expected a number, got {value!r}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key}: expected a string, got {value!r}")
+        return value
+    return value
+
+
+def from_mapping(data: Mapping[str, Any], cls: type[T] = TrackerConfig, prefix: str = "") -> T:
+    """Build a config from a nested mapping; unknown keys are an error naming the key."""
+    types_ = _field_types(cls)
+    kwargs: dict[str, Any] = {}
+    for key, value in data.items():
+        dotted = f"{prefix}{key}"
+        if key not in types_:
+            raise ConfigError(f"unknown configuration key '{dotted}'")
+        tp = types_[key]
+        if _is_dataclass_type(tp):
+            if not isinstance(value, Mapping):
+                raise ConfigError(f"{dotted}: expected a mapping")
+            kwargs[key] = from_mapping(value, tp, dotted + ".")
+        else:
+            kwargs[key] = _coerce(dotted, value, tp)
+    return cls(**kwargs)
+
+
+def nest(flat: Mapping[str, Any]) -> dict[str, Any]:
+    """Turn dotted keys into a nested mapping."""
+    root: dict[str, Any] = {}
+    for key, value in flat.items():
+        node = root
+        *parents, leaf = key.split(".")
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = value
+    return root
+
+
+def from_flat(flat: Mapping[str, Any], cls: type[T] = TrackerConfig) -> T:
+    """Build a config from dotted keys (ROS parameters, CLI overrides)."""
+    return from_mapping(nest(flat), cls)
+
+
+def with_overrides(cfg: T, flat: Mapping[str, Any]) -> T:
+    """A copy of ``cfg`` with dotted-key overrides applied."""
+    merged = flatten(cfg)
+    for key in flat:
+        if key not in merged:
+            raise ConfigError(f"unknown configuration key '{key}'")
+    merged.update(flat)
+    return from_flat(merged, type(cfg))
+
+
+def load_yaml(path: str | Path, node_name: str | None = None) -> TrackerConfig:
+    """Read a config YAML: plain nested keys, or a ROS params file (``node: ros__parameters:``).
+
+    Only the keys of the configuration tree are taken from a ROS params file; node-only
+    parameters (topics, camera lists) are left to the node.
+    """
+    import yaml
+
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigError(f"{path}: cannot read configuration: {exc}") from exc
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{path}: expected a mapping at the top level")
+    for key, value in data.items():
+        if isinstance(value, Mapping) and "ros__parameters" in value:
+            if node_name is None or key in (node_name, f"/{node_name}", "/**"):
+                data = value["ros__parameters"]
+                break
+    known = set(_field_types(TrackerConfig))
+    picked = {k: v for k, v in data.items() if k in known}
+    try:
+        return from_mapping(picked, TrackerConfig)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from exc
