@@ -1,0 +1,1 @@
+"""Subcommands of ``hppf``: one module each, every one exposing ``register(subparsers)``."""

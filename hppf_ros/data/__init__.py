@@ -1,0 +1,1 @@
+"""Data layer: mocap clips, HumanEva reader, synthetic sequences, rosbag read and write."""

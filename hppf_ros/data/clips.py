@@ -1,0 +1,150 @@
+"""Motion-capture clips in the npz format of ``resources/mocap/README.md`` (CMU, 120 Hz).
+
+The clips drive the synthetic sequences, train the action primitive model and are fitted
+into the body model. ``Clip.joints15`` maps the 38-joint CMU skeleton onto the 15 HumanEva
+joints of :mod:`hppf_ros.joints`; this mapping is the one every consumer uses:
+
+* pelvis: midpoint of the two hip joints (``LeftUpLeg``, ``RightUpLeg``), the hip centre
+  HumanEva's ``torsoDistal`` stands for (the CMU root sits ~10 cm higher, at the sacrum);
+* thorax: ``Neck`` (top of the thorax, between the clavicle roots);
+* shoulders, elbows, wrists: ``LeftArm``, ``LeftForeArm``, ``LeftHand`` (right alike);
+* hips, knees, ankles: ``LeftUpLeg``, ``LeftLeg``, ``LeftFoot`` (right alike);
+* head: ``Head_end`` (top of the head).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import zipfile
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from hppf_ros.joints import N_JOINTS
+
+#: CMU joint names for each of the 15 HumanEva joints (a pair is averaged).
+CMU_TO_HUMANEVA: tuple[tuple[str, ...], ...] = (
+    ("LeftUpLeg", "RightUpLeg"),
+    ("Neck",),
+    ("LeftArm",), ("LeftForeArm",), ("LeftHand",),
+    ("RightArm",), ("RightForeArm",), ("RightHand",),
+    ("LeftUpLeg",), ("LeftLeg",), ("LeftFoot",),
+    ("RightUpLeg",), ("RightLeg",), ("RightFoot",),
+    ("Head_end",),
+)
+assert len(CMU_TO_HUMANEVA) == N_JOINTS
+
+_REQUIRED_KEYS = ("fps", "joint_names", "parents", "offsets", "rotations",
+                  "root_translation", "positions")
+
+
+class ClipError(ValueError):
+    """A clip file is missing, unreadable or not in the documented npz format."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Clip:
+    """One motion-capture clip; positions in metres, world frame z up."""
+
+    name: str
+    fps: float
+    joint_names: tuple[str, ...]
+    parents: np.ndarray          # (J,) int, -1 for the root
+    offsets: np.ndarray          # (J, 3) m, rest-pose bone offsets in the parent frame
+    rotations: np.ndarray        # (T, J, 3, 3) local rotations
+    root_translation: np.ndarray  # (T, 3) m
+    positions: np.ndarray        # (T, J, 3) m
+    activity: str = ""
+    subject: int = 0
+
+    @property
+    def n_frames(self) -> int:
+        """Number of mocap samples."""
+        return int(self.positions.shape[0])
+
+    @property
+    def seconds(self) -> float:
+        """Duration in seconds."""
+        return self.n_frames / self.fps
+
+    def joint(self, name: str) -> np.ndarray:
+        """World positions ``(T, 3)`` of one CMU joint, in metres."""
+        try:
+            return self.positions[:, self.joint_names.index(name)]
+        except ValueError:
+            raise ClipError(f"clip {self.name}: no joint named {name!r}") from None
+
+    @property
+    def joints15(self) -> np.ndarray:
+        """The 15 HumanEva joints ``(T, 15, 3)`` in metres (mapping in the module docstring)."""
+        idx = [[self.joint_names.index(n) for n in names] for names in CMU_TO_HUMANEVA]
+        out = np.empty((self.n_frames, N_JOINTS, 3))
+        for j, cols in enumerate(idx):
+            out[:, j] = self.positions[:, cols].astype(float).mean(axis=1)
+        return out
+
+    def resampled_indices(self, rate_hz: float, start_s: float = 0.0,
+                          seconds: float | None = None) -> np.ndarray:
+        """Sample indices for playing the clip at ``rate_hz`` (nearest mocap sample)."""
+        end_s = self.seconds if seconds is None else min(self.seconds, start_s + seconds)
+        times = np.arange(start_s, end_s - 1e-9, 1.0 / rate_hz)
+        return np.clip(np.round(times * self.fps).astype(int), 0, self.n_frames - 1)
+
+
+def shipped_clip_dir() -> Path:
+    """Folder of the clips shipped inside the package."""
+    return Path(str(resources.files("hppf_ros") / "resources" / "mocap"))
+
+
+def shipped_clips(activity: str | None = None) -> list[Path]:
+    """Paths of the shipped clips, optionally only one activity (``walk``, ``run`` ...)."""
+    paths = sorted(shipped_clip_dir().glob("cmu_*.npz"))
+    if activity is not None:
+        paths = [p for p in paths if p.stem.split("_", 3)[-1] == activity]
+    return paths
+
+
+def resolve_clip(name_or_path: str | Path) -> Path:
+    """A clip path from a path or a shipped clip's name (``cmu_07_01_walk`` or ``07_01``)."""
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    for candidate in shipped_clips():
+        stem = candidate.stem
+        if str(name_or_path) in (stem, candidate.name, stem[4:9]):
+            return candidate
+    raise ClipError(f"{name_or_path}: no such clip file and no shipped clip of that name")
+
+
+def load_clip(name_or_path: str | Path) -> Clip:
+    """Load a clip npz; errors name the file and the missing or malformed key."""
+    path = resolve_clip(name_or_path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            missing = [k for k in _REQUIRED_KEYS if k not in z.files]
+            if missing:
+                raise ClipError(f"{path}: not a clip file, missing keys {missing}")
+            data = {k: z[k] for k in z.files}
+    except (OSError, zipfile.BadZipFile, ValueError) as exc:
+        if isinstance(exc, ClipError):
+            raise
+        raise ClipError(f"{path}: cannot read clip: {exc}") from exc
+    positions = np.asarray(data["positions"])
+    if positions.ndim != 3 or positions.shape[2] != 3:
+        raise ClipError(f"{path}: 'positions' must be (T, J, 3), got {positions.shape}")
+    names = tuple(str(n) for n in data["joint_names"])
+    if len(names) != positions.shape[1]:
+        raise ClipError(f"{path}: {len(names)} joint names for {positions.shape[1]} joints")
+    return Clip(
+        name=path.stem,
+        fps=float(data["fps"]),
+        joint_names=names,
+        parents=np.asarray(data["parents"], dtype=int),
+        offsets=np.asarray(data["offsets"], dtype=float),
+        rotations=np.asarray(data["rotations"]),
+        root_translation=np.asarray(data["root_translation"], dtype=float),
+        positions=positions,
+        activity=str(data.get("activity", "")),
+        subject=int(data.get("subject", 0)),
+    )
