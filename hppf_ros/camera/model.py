@@ -1,0 +1,379 @@
+"""The calibrated pinhole camera with Bouguet / plumb_bob distortion, in metres.
+
+One ``Camera`` serves the tracker's hot loop (``project`` on 10^5-10^6 points per frame), the
+synthetic renderer (``pixel_rays``) and the ROS layer (``K``, ``dist``, pose). The projection is
+the HumanEva toolbox's ``project2d`` -> Bouguet ``project_points2`` (humaneva.md 2.2), which is
+OpenCV's / ROS ``plumb_bob`` model plus the Bouguet skew ``alpha_c`` (``K[0, 1] = skew * fx``).
+
+Conventions: world frame right-handed, z up, metres. ``Xc = R @ X + t`` maps a world point to
+the camera's optical frame (z forward, x right, y down). Pixel coordinates are 0-based with
+(0, 0) the centre of the upper-left pixel (Bouguet's convention), so ``uv`` indexes a NumPy image
+as ``image[round(v), round(u)]``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+
+import numpy as np
+
+from hppf_ros.camera.cal import CalData, CalibrationError, read_cal
+
+__all__ = [
+    "MIN_DEPTH_M",
+    "Camera",
+    "orthonormalise_rotation",
+    "rotation_matrix",
+    "rotation_vector",
+]
+
+#: Points closer to the image plane than this (or behind it) are not projected (``valid`` False).
+MIN_DEPTH_M = 1e-6
+
+#: Fixed-point iterations of the toolbox's ``comp_distortion_oulu`` inverse.
+UNDISTORT_ITERATIONS = 20
+
+_ORTHONORMAL_TOL = 1e-6
+
+
+def rotation_vector(R: np.ndarray) -> np.ndarray:
+    """Bouguet ``rodrigues(matrix)``: the rotation vector (rad) of the nearest rotation to ``R``.
+
+    Like the toolbox, ``R`` is first replaced by ``U @ V.T`` of its SVD; near theta = pi the
+    toolbox's sign rule ``[1, sgn(R12), sgn(R13)]`` is used (humaneva.md 2.2 step 1). That rule
+    assumes the axis's x component is not ~0; where it is, the rule gives a wrong rotation, so
+    there (only) the axis is taken from the largest diagonal entry of ``(R + I) / 2`` instead.
+    """
+    U, _, Vt = np.linalg.svd(np.asarray(R, dtype=np.float64))
+    Rm = U @ Vt
+    tr = (np.trace(Rm) - 1.0) / 2.0
+    theta = math.acos(min(1.0, max(-1.0, tr)))
+    s = math.sin(theta)
+    if s >= 1e-5:
+        om1 = np.array([Rm[2, 1] - Rm[1, 2], Rm[0, 2] - Rm[2, 0], Rm[1, 0] - Rm[0, 1]])
+        return theta / (2.0 * s) * om1
+    if tr > 0:
+        return np.zeros(3)
+    mag = np.sqrt(np.clip((np.diag(Rm) + 1.0) / 2.0, 0.0, None))
+    sgn = np.array([1.0, 1.0 if Rm[0, 1] >= 0 else -1.0, 1.0 if Rm[0, 2] >= 0 else -1.0])
+    om = theta * mag * sgn
+    if np.max(np.abs(rotation_matrix(om) - Rm)) <= 1e-4:
+        return om
+    M = (Rm + np.eye(3)) / 2.0  # = w w^T at theta = pi
+    i = int(np.argmax(np.diag(M)))
+    w = M[i] / math.sqrt(M[i, i])
+    return theta * w / np.linalg.norm(w)
+
+
+def rotation_matrix(om: np.ndarray) -> np.ndarray:
+    """Bouguet ``rodrigues(vector)``: the rotation matrix of rotation vector ``om`` (rad)."""
+    om = np.asarray(om, dtype=np.float64).reshape(3)
+    theta = float(np.linalg.norm(om))
+    if theta < np.finfo(np.float64).eps:
+        return np.eye(3)
+    w = om / theta
+    wx = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    c, s = math.cos(theta), math.sin(theta)
+    return c * np.eye(3) + s * wx + (1.0 - c) * np.outer(w, w)
+
+
+def orthonormalise_rotation(R: np.ndarray) -> np.ndarray:
+    """The rotation the toolbox actually projects with: ``rodrigues(rodrigues(R))``.
+
+    ``.cal`` files hold R rounded to 6 decimals; the toolbox never uses it directly (it keeps
+    ``omc = rodrigues(R)``), so neither do we, for bit-level agreement with its projections.
+    """
+    return rotation_matrix(rotation_vector(R))
+
+
+def _check_rotation(R: np.ndarray, where: str, tol: float) -> None:
+    err = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    det = float(np.linalg.det(R))
+    if err > tol or det <= 0:
+        raise CalibrationError(
+            f"{where}: R is not a rotation (max |R^T R - I| = {err:.3g}, det = {det:.6g}; "
+            f"expected orthonormal within {tol:g} with det +1)"
+        )
+
+
+def _as_float_points(points: object, last: int, where: str) -> np.ndarray:
+    """``points`` as an array with trailing size ``last``: float32 kept, anything else float64."""
+    p = np.asarray(points)
+    if p.dtype != np.float32:
+        p = p.astype(np.float64, copy=False)
+    if p.ndim == 0 or p.shape[-1] != last:
+        raise ValueError(f"{where}: expected an array of shape (..., {last}), got {p.shape}")
+    return p
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Camera:
+    """A calibrated camera: intrinsics, plumb_bob distortion and world->camera pose (metres).
+
+    ``skew`` is Bouguet's ``alpha_c`` (dimensionless, ``K[0, 1] = skew * fx``); ``dist`` is
+    (k1, k2, p1, p2, k3); ``R`` (3, 3) and ``t`` (3,) map world metres to the optical frame,
+    ``Xc = R @ X + t``. ``width`` x ``height`` is the image size in pixels.
+    Arrays are stored read-only float64; fx, fy, cx, cy, skew as Python floats (so float32
+    inputs stay float32 under NumPy 2 promotion).
+    """
+
+    name: str
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    skew: float
+    dist: np.ndarray
+    R: np.ndarray
+    t: np.ndarray
+
+    def __post_init__(self) -> None:
+        where = f"camera {self.name!r}"
+        for field in ("width", "height"):
+            value = getattr(self, field)
+            if int(value) != value or int(value) <= 0:
+                raise CalibrationError(f"{where}: {field} must be a positive integer, got {value}")
+            object.__setattr__(self, field, int(value))
+        for field in ("fx", "fy", "cx", "cy", "skew"):
+            value = float(getattr(self, field))
+            if not math.isfinite(value):
+                raise CalibrationError(f"{where}: {field} must be finite, got {value}")
+            object.__setattr__(self, field, value)
+        if self.fx <= 0 or self.fy <= 0:
+            raise CalibrationError(
+                f"{where}: focal lengths must be positive, got fx={self.fx}, fy={self.fy}"
+            )
+        dist = np.zeros(5) if self.dist is None else self.dist
+        arrays = (("dist", dist, (5,)), ("R", self.R, (3, 3)), ("t", self.t, (3,)))
+        for field, value, shape in arrays:
+            arr = np.array(value, dtype=np.float64)
+            if arr.shape != shape or not np.all(np.isfinite(arr)):
+                raise CalibrationError(
+                    f"{where}: {field} must be finite of shape {shape}, "
+                    f"got {arr.shape} {arr.tolist()}"
+                )
+            arr.flags.writeable = False
+            object.__setattr__(self, field, arr)
+        _check_rotation(self.R, where, _ORTHONORMAL_TOL)
+        # Hot-loop caches: float32 copies of the pose, and Python-float coefficients.
+        r32 = self.R.astype(np.float32)
+        r32.flags.writeable = False
+        t32 = self.t.astype(np.float32)
+        t32.flags.writeable = False
+        object.__setattr__(self, "_RT", {np.float64: self.R.T, np.float32: r32.T})
+        object.__setattr__(self, "_tt", {np.float64: self.t, np.float32: t32})
+        object.__setattr__(self, "_k", tuple(float(k) for k in self.dist))
+        object.__setattr__(self, "_distorted", bool(np.any(self.dist != 0)))
+
+    # ---- construction -------------------------------------------------------------------
+
+    @classmethod
+    def from_cal(
+        cls, cal_or_path: CalData | str | os.PathLike[str], name: str, width: int, height: int
+    ) -> Camera:
+        """The camera of a HumanEva ``.cal`` file (or its ``CalData``), as the toolbox sees it.
+
+        R is orthonormalised exactly as the toolbox does (``rodrigues`` there and back) and
+        T converted from mm to metres. ``.cal`` files carry no image size, hence width/height.
+        """
+        cal = cal_or_path if isinstance(cal_or_path, CalData) else read_cal(cal_or_path)
+        _check_rotation(cal.R, cal.source or f"camera {name!r}", 1e-3)
+        return cls(
+            name=name, width=width, height=height,
+            fx=float(cal.fc[0]), fy=float(cal.fc[1]), cx=float(cal.cc[0]), cy=float(cal.cc[1]),
+            skew=cal.alpha_c, dist=cal.kc, R=orthonormalise_rotation(cal.R), t=cal.T / 1000.0,
+        )
+
+    def to_cal(self) -> CalData:
+        """The ``.cal`` numbers of this camera (translation in mm)."""
+        return CalData(
+            fc=[self.fx, self.fy], cc=[self.cx, self.cy], alpha_c=self.skew, kc=self.dist,
+            R=self.R, T=self.t * 1000.0, source=f"camera {self.name!r}",
+        )
+
+    @classmethod
+    def look_at(
+        cls, name: str, centre_m: np.ndarray, target_m: np.ndarray, width: int, height: int,
+        fx: float, fy: float, cx: float, cy: float, skew: float = 0.0,
+        dist: np.ndarray | None = None,
+    ) -> Camera:
+        """A camera at ``centre_m`` looking at ``target_m`` with the image's down axis towards -z.
+
+        humaneva.md 7.2: ``z_c = unit(target - C)``, ``x_c = unit(z_c x (0, 0, 1))``,
+        ``y_c = z_c x x_c``; R has rows x_c, y_c, z_c and ``t = -R C``.
+        """
+        c = np.asarray(centre_m, dtype=np.float64).reshape(3)
+        d = np.asarray(target_m, dtype=np.float64).reshape(3) - c
+        nd = float(np.linalg.norm(d))
+        if nd == 0:
+            raise CalibrationError(f"camera {name!r}: look_at target equals the centre {c}")
+        z = d / nd
+        x = np.cross(z, [0.0, 0.0, 1.0])
+        nx = float(np.linalg.norm(x))
+        if nx < 1e-9:
+            raise CalibrationError(
+                f"camera {name!r}: look_at direction {z} is vertical; the image x axis is undefined"
+            )
+        x /= nx
+        y = np.cross(z, x)
+        R = np.stack([x, y, z])
+        return cls(
+            name=name, width=width, height=height, fx=fx, fy=fy, cx=cx, cy=cy, skew=skew,
+            dist=np.zeros(5) if dist is None else dist, R=R, t=-R @ c,
+        )
+
+    # ---- derived quantities -------------------------------------------------------------
+
+    @property
+    def centre(self) -> np.ndarray:
+        """Optical centre in the world frame, metres (``-R^T t``)."""
+        return -self.R.T @ self.t
+
+    @property
+    def K(self) -> np.ndarray:  # noqa: N802 - the standard name of the intrinsic matrix
+        """Intrinsic matrix ``[[fx, skew*fx, cx], [0, fy, cy], [0, 0, 1]]``."""
+        return np.array(
+            [[self.fx, self.skew * self.fx, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]]
+        )
+
+    @property
+    def distorted(self) -> bool:
+        """Whether any distortion coefficient is non-zero."""
+        return self._distorted
+
+    # ---- projection ---------------------------------------------------------------------
+
+    def world_to_camera(self, points_m: np.ndarray) -> np.ndarray:
+        """World points ``(..., 3)`` (m) in the optical frame ``(..., 3)``: ``R X + t``.
+
+        float32 input is computed and returned in float32, anything else in float64.
+        """
+        p = _as_float_points(points_m, 3, f"camera {self.name!r}: world_to_camera")
+        dt = p.dtype.type
+        xc = p @ self._RT[dt]
+        xc += self._tt[dt]
+        return xc
+
+    def project(self, points_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Project world points ``(..., 3)`` (m) to pixels: ``(uv (..., 2), valid (...))``.
+
+        humaneva.md 2.2 steps 2-7 (plumb_bob + Bouguet skew). ``valid`` is False for points
+        not in front of the camera (depth <= ``MIN_DEPTH_M``, or NaN); their ``uv`` is NaN.
+        Points outside the field of view are still projected (``valid`` says nothing about the
+        image bounds). float32 input is computed in float32 end to end.
+        """
+        p = _as_float_points(points_m, 3, f"camera {self.name!r}: project")
+        dt = p.dtype.type
+        lead = p.shape[:-1]
+        # (3, M) layout: each coordinate is one contiguous row, which keeps the elementwise
+        # passes below ~3x faster than on the interleaved (M, 3) layout.
+        xc = self._RT[dt].T @ p.reshape(-1, 3).T
+        xc += self._tt[dt][:, None]
+        x, y, z = xc
+        valid = z > MIN_DEPTH_M
+        z = np.where(valid, z, dt(np.nan))  # NaN depth: invalid points project to NaN quietly
+        x /= z
+        y /= z
+        xd, yd = self._distort(x, y)
+        if self.skew != 0.0:
+            u = yd * self.skew
+            u += xd
+        else:
+            u = xd
+        u *= self.fx
+        u += self.cx
+        yd *= self.fy
+        yd += self.cy
+        uv = np.stack([u, yd], axis=-1)
+        return uv.reshape(lead + (2,)), valid.reshape(lead)
+
+    def _distort(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Normalised (a, b) -> distorted normalised (xd, yd), overwriting a and b in place."""
+        if not self._distorted:
+            return a, b
+        k1, k2, p1, p2, k3 = self._k
+        a2 = a * a
+        b2 = b * b
+        ab = a * b
+        r2 = a2 + b2
+        radial = r2 * k3
+        radial += k2
+        radial *= r2
+        radial += k1
+        radial *= r2
+        radial += 1.0
+        # dx = 2 p1 a b + p2 (r2 + 2 a^2); dy = p1 (r2 + 2 b^2) + 2 p2 a b
+        a2 *= 2.0
+        a2 += r2
+        b2 *= 2.0
+        b2 += r2
+        ab *= 2.0
+        a *= radial
+        a += ab * p1
+        a += a2 * p2
+        b *= radial
+        b += b2 * p1
+        b += ab * p2
+        return a, b
+
+    def undistort_pixels(self, uv: np.ndarray) -> np.ndarray:
+        """Pixels ``(..., 2)`` to undistorted normalised coordinates ``(..., 2)`` (x/z, y/z).
+
+        The toolbox's inverse (``normalize`` / ``comp_distortion_oulu``): remove K and skew,
+        then 20 fixed-point iterations ``x = (xd - delta(x)) / radial(x)`` from ``x = xd``.
+        Accurate near the image centre; far out with strong distortion it may not converge.
+        """
+        q = _as_float_points(uv, 2, f"camera {self.name!r}: undistort_pixels")
+        yd = (q[..., 1] - self.cy) / self.fy
+        xd = (q[..., 0] - self.cx) / self.fx - self.skew * yd
+        out = np.empty(q.shape, dtype=q.dtype)
+        if not self._distorted:
+            out[..., 0] = xd
+            out[..., 1] = yd
+            return out
+        k1, k2, p1, p2, k3 = self._k
+        x, y = xd.copy(), yd.copy()
+        for _ in range(UNDISTORT_ITERATIONS):
+            r2 = x * x + y * y
+            radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+            dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
+            dy = p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
+            x = (xd - dx) / radial
+            y = (yd - dy) / radial
+        out[..., 0] = x
+        out[..., 1] = y
+        return out
+
+    def pixel_rays(self, uv: np.ndarray) -> np.ndarray:
+        """Unit viewing-ray directions ``(..., 3)`` in the world frame through pixels ``(..., 2)``.
+
+        The ray of pixel uv starts at ``centre`` and passes through every world point that
+        projects to uv (distortion undone with ``undistort_pixels``).
+        """
+        xy = self.undistort_pixels(uv)
+        d = np.empty(xy.shape[:-1] + (3,), dtype=xy.dtype)
+        d[..., :2] = xy
+        d[..., 2] = 1.0
+        d /= np.linalg.norm(d, axis=-1, keepdims=True)
+        return d @ self._RT[d.dtype.type].T
+
+    # ---- value semantics ----------------------------------------------------------------
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Camera):
+            return NotImplemented
+        return (
+            (self.name, self.width, self.height, self.fx, self.fy, self.cx, self.cy, self.skew)
+            == (other.name, other.width, other.height, other.fx, other.fy, other.cx, other.cy,
+                other.skew)
+            and np.array_equal(self.dist, other.dist)
+            and np.array_equal(self.R, other.R)
+            and np.array_equal(self.t, other.t)
+        )
+
+    def __hash__(self) -> int:
+        return hash((self.name, self.width, self.height, self.fx, self.fy, self.cx, self.cy))
