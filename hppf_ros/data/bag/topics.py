@@ -1,0 +1,106 @@
+"""Topic names, frame names, QoS and time base shared by the bag writer, reader and player.
+
+Per camera ``<cam>``: ``/<cam>/image_raw`` (sensor_msgs/Image, rgb8) and its sibling
+``/<cam>/camera_info`` (plumb_bob), both with ``header.frame_id = <cam>_optical_frame``.
+Extrinsics live once in ``/tf_static`` (world -> ``<cam>_optical_frame``), ground truth in
+``/ground_truth/joints``. Names are absolute in bags; the node remaps as it likes.
+"""
+
+from __future__ import annotations
+
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+
+WORLD_FRAME = "world"
+TF_STATIC = "/tf_static"
+GROUND_TRUTH_JOINTS = "/ground_truth/joints"
+
+IMAGE_TYPE = "sensor_msgs/msg/Image"
+CAMERA_INFO_TYPE = "sensor_msgs/msg/CameraInfo"
+TF_MESSAGE_TYPE = "tf2_msgs/msg/TFMessage"
+POSE_ARRAY_TYPE = "geometry_msgs/msg/PoseArray"
+
+_OPTICAL_SUFFIX = "_optical_frame"
+_IMAGE_SUFFIX = "/image_raw"
+_INFO_SUFFIX = "/camera_info"
+
+#: Time base of HumanEva bags: frame ``F`` (60 Hz synchronised id) is stamped
+#: ``HUMANEVA_EPOCH_NS + round((F - 1) * 1e9 / 60)``. The base is 1e9 s (2001-09-09) and not 0,
+#: because ROS treats a zero stamp as "unset" (tf2 reads it as "latest", sim time as "no
+#: clock yet"); a round number keeps ``(stamp - base)`` readable as seconds into the take.
+HUMANEVA_EPOCH_NS = 1_000_000_000 * 1_000_000_000
+HUMANEVA_FRAME_RATE_HZ = 60
+
+
+def image_topic(camera: str) -> str:
+    """``/<camera>/image_raw``."""
+    return f"/{camera}{_IMAGE_SUFFIX}"
+
+
+def camera_info_topic(camera: str) -> str:
+    """``/<camera>/camera_info``."""
+    return f"/{camera}{_INFO_SUFFIX}"
+
+
+def camera_of_image_topic(topic: str) -> str | None:
+    """The camera name of an ``/<cam>/image_raw`` topic, or None for any other topic."""
+    if topic.startswith("/") and topic.endswith(_IMAGE_SUFFIX) and topic.count("/") == 2:
+        return topic[1 : -len(_IMAGE_SUFFIX)]
+    return None
+
+
+def optical_frame(camera: str) -> str:
+    """``<camera>_optical_frame`` (REP-103: z forward, x right, y down)."""
+    return f"{camera}{_OPTICAL_SUFFIX}"
+
+
+def camera_of_frame(frame_id: str) -> str | None:
+    """The camera name of a ``<cam>_optical_frame`` frame id, or None."""
+    if frame_id.endswith(_OPTICAL_SUFFIX) and len(frame_id) > len(_OPTICAL_SUFFIX):
+        return frame_id[: -len(_OPTICAL_SUFFIX)]
+    return None
+
+
+def frame_stamp_ns(frame: int, epoch_ns: int = HUMANEVA_EPOCH_NS,
+                   rate_hz: int = HUMANEVA_FRAME_RATE_HZ) -> int:
+    """Integer-ns stamp of synchronised frame ``frame`` (1-based): epoch + (F-1)/rate s."""
+    num = (frame - 1) * 1_000_000_000
+    return epoch_ns + (2 * num + rate_hz) // (2 * rate_hz)  # round half up, exact in ints
+
+
+def stamp_frame(stamp_ns: int, epoch_ns: int = HUMANEVA_EPOCH_NS,
+                rate_hz: int = HUMANEVA_FRAME_RATE_HZ) -> int:
+    """Inverse of ``frame_stamp_ns``: the frame number nearest to ``stamp_ns``."""
+    return 1 + round((stamp_ns - epoch_ns) * rate_hz / 1e9)
+
+
+# 0 s is rmw's "default" duration (= infinite deadline/lifespan/lease), what rclpy offers.
+_DEFAULT_TIME = QosTime(sec=0, nsec=0)
+
+
+def _qos(depth: int, reliability: QosReliability, durability: QosDurability) -> Qos:
+    return Qos(
+        history=QosHistory.KEEP_LAST,
+        depth=depth,
+        reliability=reliability,
+        durability=durability,
+        deadline=_DEFAULT_TIME,
+        lifespan=_DEFAULT_TIME,
+        liveliness=QosLiveliness.AUTOMATIC,
+        liveliness_lease_duration=_DEFAULT_TIME,
+        avoid_ros_namespace_conventions=False,
+    )
+
+
+#: ``/tf_static``: what tf2's StaticTransformBroadcaster offers (latched), so ``ros2 bag play``
+#: re-offers it transient-local and late joiners still get the extrinsics.
+TF_STATIC_QOS = _qos(1, QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL)
+#: Images, camera_info and ground truth: rosbag2's playback default (reliable, volatile,
+#: keep-last 10); the tracker subscribes best-effort, which matches a reliable publisher.
+STREAM_QOS = _qos(10, QosReliability.RELIABLE, QosDurability.VOLATILE)
