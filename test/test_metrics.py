@@ -245,3 +245,29 @@ def test_summary_is_json_ready():
     empty = summarise_errors(error_3d(gt, est, valid=np.zeros(3, dtype=bool)))
     assert empty["mean"] is None and empty["n_evaluated"] == 0
     json.dumps(empty, allow_nan=False)
+
+
+def test_2d_error_with_the_real_camera():
+    from hppf_ros.camera import Camera
+
+    cam = Camera.look_at(
+        "C1", [4.0, -3.0, 1.5], [0.0, 0.0, 1.0], 656, 490, fx=760.0, fy=765.0, cx=328.0,
+        cy=245.0, dist=np.array([-0.2, 0.05, 0.001, -0.001, 0.0]),
+    )
+    rng = np.random.default_rng(3)
+    gt = joints_to_body_pose(rng.uniform(-0.4, 0.4, (2, 15, 3)) + np.array([0.0, 0.0, 1.0]))
+    assert error_2d(gt, gt, cam, mode="toolbox").mean == 0.0
+    assert error_2d(gt, gt, cam).mean == 0.0
+    est = gt.copy()
+    wrist = BODY_POSE_INDEX["lowerRArmDistal"]
+    est[:, wrist] += np.array([0.02, -0.01, 0.03])
+    moved = np.linalg.norm(cam.project(est[:, wrist])[0] - cam.project(gt[:, wrist])[0], axis=-1)
+    assert moved.min() > 1.0  # a visible move, several pixels
+    tb = error_2d(gt, est, cam, mode="toolbox")
+    np.testing.assert_allclose(tb.per_frame, moved / 10, rtol=1e-12)  # 5 pairs drop out
+    paper = error_2d(gt, est, cam)
+    np.testing.assert_allclose(paper.per_frame, moved / 15, rtol=1e-12)
+    # Paper mode averages in 3D and then projects: same as projecting the 15 joints.
+    j_gt, j_est = body_pose_to_joints(gt), body_pose_to_joints(est)
+    direct = error_pixels(cam.project(j_gt)[0], cam.project(j_est)[0])
+    np.testing.assert_allclose(paper.per_frame, direct.per_frame, rtol=1e-12)
