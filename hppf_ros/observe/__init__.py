@@ -1,0 +1,1 @@
+"""Per-camera observations for the likelihoods: foreground, edges, colour."""
