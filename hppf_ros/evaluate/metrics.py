@@ -155,7 +155,8 @@ def error_3d(
     ``gt_m``, ``est_m``: ``(T, N, 3)`` or ``(N, 3)`` with N = 15 joints or 20 body_pose points
     (the two may differ). ``valid``: ``(T,)`` ground-truth validity (humaneva.md 3.9).
     ``gt_enabled`` / ``est_enabled``: ``(N,)`` or ``(T, N)`` marker masks of that pose
-    (toolbox ``<name>Enabled``; the paper's delta-hat for the estimate).
+    (toolbox ``<name>Enabled``; the paper's delta-hat for the estimate). In ``paper`` mode a
+    joint averaged from two body_pose copies counts as enabled only if both copies are.
     """
     prepared = _prepare(gt_m, est_m, 3, mode, valid, gt_enabled, est_enabled)
     return _score(prepared, _M_TO_MM, "mm", relative)
