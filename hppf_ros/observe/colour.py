@@ -1,0 +1,107 @@
+"""Colour bins per pixel and batched colour histograms with the Bhattacharyya measure.
+
+The colour likelihood compares each part's histogram under the projected model with the
+reference histogram taken at initialisation. Converting and quantising is done once per
+frame (``ColourQuantiser.labels``: one integer bin index per pixel), so the likelihood only
+samples labels at its points and counts them (``histograms``), for all particles and parts
+at once.
+
+Default space: HSV with 8 hue x 4 saturation x 4 value bins (128 bins). Hue and
+saturation change little under the shading of a moving limb, value keeps dark and bright
+clothing apart. ``rgb`` quantises the three channels evenly instead.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import cv2
+import numpy as np
+
+from hppf_ros.observe.errors import ObserveError
+
+#: Label given to points that must not be counted (outside the image, occluded).
+NO_LABEL = -1
+
+# Value ranges of the uint8 channels OpenCV produces: HSV hue is 0..179.
+_RANGES = {"hsv": (180, 256, 256), "rgb": (256, 256, 256)}
+
+
+class ColourQuantiser:
+    """Maps a uint8 RGB image to an ``(H, W)`` int16 bin-index image.
+
+    The bin index of channel bins ``(b0, b1, b2)`` is ``(b0 * n1 + b1) * n2 + b2`` with
+    ``b_k = value_k * n_k // range_k``.
+    """
+
+    def __init__(self, space: str = "hsv", bins: Sequence[int] = (8, 4, 4)) -> None:
+        """Build the per-channel look-up tables."""
+        if space not in _RANGES:
+            raise ObserveError(f"observe.colour_space must be 'hsv' or 'rgb', got {space!r}")
+        bins = tuple(int(b) for b in bins)
+        if len(bins) != 3 or min(bins) < 1:
+            raise ObserveError(f"observe.colour_bins: expected 3 positive counts, got {bins}")
+        n_bins = bins[0] * bins[1] * bins[2]
+        if n_bins > np.iinfo(np.int16).max:
+            raise ObserveError(f"observe.colour_bins: {bins} gives {n_bins} bins, max 32767")
+        self.space = space
+        self.bins = bins
+        self.n_bins = n_bins
+        strides = (bins[1] * bins[2], bins[2], 1)
+        values = np.arange(256)
+        lut = np.empty((1, 256, 3), np.int16)
+        for k, (n, rng, stride) in enumerate(zip(bins, _RANGES[space], strides, strict=True)):
+            lut[0, :, k] = np.minimum(values * n // rng, n - 1) * stride
+        self._lut = lut
+        self._ones = np.ones((1, 3), np.float32)
+
+    def labels(self, image: np.ndarray) -> np.ndarray:
+        """Bin index per pixel, ``(H, W)`` int16 in ``[0, n_bins)``."""
+        converted = cv2.cvtColor(image, cv2.COLOR_RGB2HSV) if self.space == "hsv" else image
+        parts = cv2.LUT(converted, self._lut)
+        return cv2.transform(parts, self._ones)
+
+
+def histograms(labels: np.ndarray, n_bins: int, valid: np.ndarray | None = None) -> np.ndarray:
+    """Normalised histograms of bin labels: ``(..., N)`` -> ``(..., n_bins)`` float64.
+
+    Labels outside ``[0, n_bins)`` (e.g. ``NO_LABEL`` from ``take(..., fill=-1)``) and
+    points with ``valid == False`` are not counted. A histogram with no counted point is
+    all zeros, so its Bhattacharyya coefficient with anything is 0 (distance 1). float64
+    because ``sqrt(1 - coefficient)`` turns rounding error e into sqrt(e): float32 sums
+    would put identical histograms 1e-4 apart.
+    """
+    labels = np.asarray(labels)
+    if labels.ndim < 1:
+        raise ObserveError("colour histograms: labels must have a last axis of samples")
+    lead = labels.shape[:-1]
+    rows = int(np.prod(lead, dtype=np.int64))
+    flat = labels.reshape(rows, labels.shape[-1]).astype(np.int64)
+    keep = (flat >= 0) & (flat < n_bins)
+    if valid is not None:
+        valid = np.asarray(valid, dtype=bool)
+        if valid.shape != labels.shape:
+            raise ObserveError(
+                f"colour histograms: valid has shape {valid.shape}, expected {labels.shape}"
+            )
+        keep &= valid.reshape(keep.shape)
+    flat += (np.arange(rows, dtype=np.int64) * n_bins)[:, None]
+    counts = np.bincount(flat[keep], minlength=rows * n_bins).reshape(rows, n_bins)
+    totals = counts.sum(axis=1, keepdims=True)
+    hist = counts.astype(np.float64)
+    np.divide(hist, totals, out=hist, where=totals > 0)
+    return hist.reshape(*lead, n_bins)
+
+
+def bhattacharyya_coefficient(hist: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """``sum_b sqrt(h_b r_b)`` over the last axis, broadcasting ``reference`` (e.g. (parts, bins)).
+
+    1 for identical normalised histograms, 0 for disjoint ones; float64 (see ``histograms``).
+    """
+    return np.sqrt(np.multiply(hist, reference, dtype=np.float64)).sum(axis=-1)
+
+
+def bhattacharyya_distance(hist: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """``sqrt(1 - coefficient)`` in [0, 1]: 0 identical, 1 disjoint (Comaniciu et al.)."""
+    bc = bhattacharyya_coefficient(hist, reference)
+    return np.sqrt(np.clip(1.0 - bc, 0.0, 1.0))

@@ -1,0 +1,74 @@
+import cv2
+import numpy as np
+import pytest
+
+from hppf_ros.observe.colour import (
+    NO_LABEL,
+    ColourQuantiser,
+    bhattacharyya_coefficient,
+    bhattacharyya_distance,
+    histograms,
+)
+from hppf_ros.observe.errors import ObserveError
+
+
+def test_hsv_and_rgb_labels_match_the_formula():
+    rng = np.random.default_rng(1)
+    img = rng.integers(0, 256, (49, 65, 3), dtype=np.uint8)
+    hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV).astype(int)
+    q = ColourQuantiser("hsv", [6, 3, 2])
+    want = ((hsv[..., 0] * 6 // 180) * 3 + hsv[..., 1] * 3 // 256) * 2 + hsv[..., 2] * 2 // 256
+    got = q.labels(img)
+    assert got.dtype == np.int16 and got.shape == (49, 65) and q.n_bins == 36
+    np.testing.assert_array_equal(got, want)
+    rgb = img.astype(int)
+    q = ColourQuantiser("rgb", [4, 4, 4])
+    want = ((rgb[..., 0] // 64) * 4 + rgb[..., 1] // 64) * 4 + rgb[..., 2] // 64
+    np.testing.assert_array_equal(q.labels(img), want)
+
+
+def test_quantiser_rejects_bad_settings():
+    with pytest.raises(ObserveError, match="colour_space"):
+        ColourQuantiser("lab")
+    with pytest.raises(ObserveError, match="colour_bins"):
+        ColourQuantiser("hsv", [8, 4])
+
+
+def test_histograms_match_a_direct_count():
+    rng = np.random.default_rng(2)
+    n_bins = 12
+    labels = rng.integers(0, n_bins, (6, 3, 25))
+    labels[0, 0, :5] = NO_LABEL
+    valid = rng.random((6, 3, 25)) > 0.3
+    valid[2, 1] = False  # a part with no visible point
+    got = histograms(labels, n_bins, valid)
+    assert got.shape == (6, 3, n_bins) and got.dtype == np.float64
+    for p in range(6):
+        for k in range(3):
+            use = labels[p, k][valid[p, k] & (labels[p, k] >= 0)]
+            want = np.zeros(n_bins)
+            for b in use:
+                want[b] += 1
+            if len(use):
+                want /= len(use)
+            np.testing.assert_allclose(got[p, k], want, rtol=1e-6, atol=1e-7)
+    assert not got[2, 1].any()
+    np.testing.assert_allclose(got.sum(-1)[valid.any(-1)], 1.0, rtol=1e-6)
+
+
+def test_bhattacharyya_identical_disjoint_and_direct():
+    rng = np.random.default_rng(3)
+    ref = histograms(rng.integers(0, 8, (4, 50)), 8)  # (parts, bins)
+    same = np.broadcast_to(ref, (5, 4, 8))
+    np.testing.assert_allclose(bhattacharyya_coefficient(same, ref), 1.0, rtol=1e-6)
+    np.testing.assert_allclose(bhattacharyya_distance(same, ref), 0.0, atol=1e-6)
+    a = histograms(np.array([[0, 1, 1, 2]]), 8)
+    b = histograms(np.array([[5, 6, 7, 7]]), 8)
+    np.testing.assert_allclose(bhattacharyya_distance(a, b), 1.0)
+    hist = histograms(rng.integers(0, 8, (5, 4, 30)), 8)
+    got = bhattacharyya_distance(hist, ref)
+    for p in range(5):
+        for k in range(4):
+            bc = sum(np.sqrt(hist[p, k, i] * ref[k, i]) for i in range(8))
+            assert got[p, k] == pytest.approx(np.sqrt(1 - bc), abs=1e-5)
+    assert 0.0 < got.min() and got.max() < 1.0
