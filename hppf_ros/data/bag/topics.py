@@ -17,6 +17,8 @@ from rosbags.interfaces import (
     QosTime,
 )
 
+from hppf_ros.camera.extrinsics import optical_frame_id
+
 WORLD_FRAME = "world"
 TF_STATIC = "/tf_static"
 GROUND_TRUTH_JOINTS = "/ground_truth/joints"
@@ -26,7 +28,7 @@ CAMERA_INFO_TYPE = "sensor_msgs/msg/CameraInfo"
 TF_MESSAGE_TYPE = "tf2_msgs/msg/TFMessage"
 POSE_ARRAY_TYPE = "geometry_msgs/msg/PoseArray"
 
-_OPTICAL_SUFFIX = "_optical_frame"
+_OPTICAL_SUFFIX = optical_frame_id("")
 _IMAGE_SUFFIX = "/image_raw"
 _INFO_SUFFIX = "/camera_info"
 
@@ -55,9 +57,8 @@ def camera_of_image_topic(topic: str) -> str | None:
     return None
 
 
-def optical_frame(camera: str) -> str:
-    """``<camera>_optical_frame`` (REP-103: z forward, x right, y down)."""
-    return f"{camera}{_OPTICAL_SUFFIX}"
+#: ``<camera>_optical_frame`` (REP-103: z forward, x right, y down); the camera module's name.
+optical_frame = optical_frame_id
 
 
 def camera_of_frame(frame_id: str) -> str | None:

@@ -1,0 +1,197 @@
+"""Message conversions on real rosbags dataclasses and real rclpy (Kilted wheel) messages."""
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseArray, TransformStamped
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import CameraInfo, Image
+
+from hppf_ros.camera import Camera
+from hppf_ros.data.bag.codec import build, deserialize, serialize
+from hppf_ros.data.messages import (
+    MessageError,
+    array_to_image_fields,
+    camera_from_info_message,
+    camera_info_message_fields,
+    fill_message,
+    header_stamp_ns,
+    image_fields,
+    image_to_array,
+    joints_to_pose_array_fields,
+    pose_array_to_joints,
+    stamp_fields,
+    transform_fields,
+    transform_to_extrinsics,
+)
+
+TOPIC = "/C1/image_raw"
+
+
+def _rgb(h: int = 5, w: int = 7, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).integers(0, 256, (h, w, 3), dtype=np.uint8)
+
+
+def _camera() -> Camera:
+    return Camera.look_at("C1", centre_m=[3.0, -2.5, 1.6], target_m=[0.0, 0.2, 1.0],
+                          width=656, height=490, fx=765.1, fy=764.3, cx=327.5, cy=244.25,
+                          skew=0.001, dist=np.array([-0.2, 0.05, 1e-3, -2e-4, 0.01]))
+
+
+def _rosbags_image(fields: dict):
+    return build("sensor_msgs/msg/Image", fields)
+
+
+def _rclpy_image(fields: dict) -> Image:
+    return fill_message(Image(), fields)
+
+
+# ------------------------------------------------------------------------------ images
+
+@pytest.mark.parametrize("make", [_rosbags_image, _rclpy_image])
+def test_rgb_round_trip_is_bit_identical(make):
+    rgb = _rgb()
+    msg = make(image_fields(rgb, 1_234_567_890_123, "C1_optical_frame"))
+    assert header_stamp_ns(msg) == 1_234_567_890_123
+    out = image_to_array(msg, TOPIC)
+    assert out.dtype == np.uint8 and out.shape == (5, 7, 3)
+    np.testing.assert_array_equal(out, rgb)
+    out[0, 0, 0] ^= 1  # a copy, not a view of the message buffer
+    np.testing.assert_array_equal(image_to_array(msg, TOPIC), rgb)
+
+
+def test_rosbags_and_rclpy_cdr_bytes_agree():
+    fields = image_fields(_rgb(), 42, "C1_optical_frame")
+    raw_rosbags = serialize(_rosbags_image(fields))
+    raw_rclpy = serialize_message(_rclpy_image(fields))
+    assert raw_rosbags == raw_rclpy
+    back = deserialize_message(raw_rosbags, Image)
+    np.testing.assert_array_equal(image_to_array(back, TOPIC),
+                                  image_to_array(deserialize(raw_rclpy, "sensor_msgs/msg/Image"),
+                                                 TOPIC))
+
+
+def _fields(encoding: str, pixels: np.ndarray, step: int | None = None) -> dict:
+    h, w = pixels.shape[:2]
+    rows = pixels.reshape(h, -1)
+    step = rows.shape[1] if step is None else step
+    padded = np.zeros((h, step), np.uint8)
+    padded[:, : rows.shape[1]] = rows
+    return {"header": {"stamp": stamp_fields(0), "frame_id": "c"}, "height": h, "width": w,
+            "encoding": encoding, "is_bigendian": 0, "step": step, "data": padded.reshape(-1)}
+
+
+def test_bgr_mono_and_padded_rows_convert_to_rgb():
+    rgb = _rgb(4, 3, seed=1)
+    bgr = rgb[:, :, ::-1]
+    np.testing.assert_array_equal(image_to_array(_rosbags_image(_fields("bgr8", bgr)), TOPIC), rgb)
+    padded = _rosbags_image(_fields("rgb8", rgb, step=3 * 3 + 5))
+    np.testing.assert_array_equal(image_to_array(padded, TOPIC), rgb)
+    mono = rgb[:, :, 1].copy()
+    out = image_to_array(_rclpy_image(_fields("mono8", mono, step=4)), TOPIC)
+    np.testing.assert_array_equal(out, np.repeat(mono[:, :, None], 3, axis=2))
+    rgba = np.concatenate([rgb, np.full((4, 3, 1), 200, np.uint8)], axis=2)
+    np.testing.assert_array_equal(image_to_array(_rosbags_image(_fields("rgba8", rgba)), TOPIC),
+                                  rgb)
+
+
+@pytest.mark.parametrize("make", [_rosbags_image, _rclpy_image])
+def test_image_errors_name_topic_and_field(make):
+    rgb = _rgb(4, 3)
+    bad = _fields("rgb8", rgb)
+    bad["encoding"] = "yuv422"
+    with pytest.raises(MessageError, match=r"^/C1/image_raw: field 'encoding': .*'yuv422'") as e:
+        image_to_array(make(bad), TOPIC)
+    assert (e.value.topic, e.value.field) == (TOPIC, "encoding")
+
+    small_step = _fields("rgb8", rgb)
+    small_step["step"] = 8
+    small_step["data"] = small_step["data"][: 8 * 4]
+    with pytest.raises(MessageError, match=r"field 'step': 8 bytes is too small .*>= 9") as e:
+        image_to_array(make(small_step), TOPIC)
+    assert e.value.field == "step"
+
+    short = _fields("rgb8", rgb)
+    short["data"] = short["data"][:-1]
+    with pytest.raises(MessageError, match=r"field 'data': has 35 bytes, expected .* = 36"):
+        image_to_array(make(short), TOPIC)
+
+    long = _fields("rgb8", rgb)
+    long["data"] = np.concatenate([long["data"], [0]]).astype(np.uint8)
+    with pytest.raises(MessageError, match=r"field 'data': has 37 bytes"):
+        image_to_array(make(long), TOPIC)
+
+    empty = _fields("rgb8", rgb)
+    empty.update(height=0, data=np.zeros(0, np.uint8))
+    with pytest.raises(MessageError, match=r"field 'height': expected > 0"):
+        image_to_array(make(empty), TOPIC)
+
+
+def test_array_to_image_fields_rejects_non_rgb():
+    with pytest.raises(ValueError, match=r"\(H, W, 3\) uint8"):
+        array_to_image_fields(np.zeros((4, 4), np.uint8))
+    with pytest.raises(ValueError, match=r"\(H, W, 3\) uint8"):
+        array_to_image_fields(np.zeros((4, 4, 3), np.float32))
+
+
+# ------------------------------------------------------------------------------ joints
+
+def test_pose_array_round_trip_and_errors():
+    joints = np.random.default_rng(3).normal(size=(15, 3))
+    fields = joints_to_pose_array_fields(joints, 5, "world")
+    for msg in (build("geometry_msgs/msg/PoseArray", fields), fill_message(PoseArray(), fields)):
+        np.testing.assert_array_equal(pose_array_to_joints(msg, "/gt"), joints)
+        assert msg.header.frame_id == "world"
+        assert [p.orientation.w for p in msg.poses] == [1.0] * 15
+    short = dict(fields, poses=fields["poses"][:14])
+    with pytest.raises(MessageError, match=r"^/gt: field 'poses': expected 15 poses .*got 14"):
+        pose_array_to_joints(build("geometry_msgs/msg/PoseArray", short), "/gt")
+    nan = joints.copy()
+    nan[4, 1] = np.nan
+    nan_fields = dict(fields, poses=[dict(p) for p in fields["poses"]])
+    nan_fields["poses"][4] = {"position": {"x": 0.0, "y": float("nan"), "z": 0.0},
+                              "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
+    with pytest.raises(MessageError, match=r"field 'poses\[4\].position': not finite \(left_wrist"):
+        pose_array_to_joints(fill_message(PoseArray(), nan_fields), "/gt")
+    with pytest.raises(ValueError, match=r"\(15, 3\)"):
+        joints_to_pose_array_fields(joints[:3], 0, "world")
+
+
+# --------------------------------------------------------------------- camera messages
+
+def test_transform_round_trip_gives_the_extrinsics_back():
+    cam = _camera()
+    fields = transform_fields(cam, 77, "world", "C1_optical_frame")
+    for msg in (build("geometry_msgs/msg/TransformStamped", fields),
+                fill_message(TransformStamped(), fields)):
+        assert (msg.header.frame_id, msg.child_frame_id) == ("world", "C1_optical_frame")
+        R, t = transform_to_extrinsics(msg, "/tf_static")
+        np.testing.assert_allclose(R, cam.R, atol=1e-12)
+        np.testing.assert_allclose(t, cam.t, atol=1e-12)
+        # the transform is the camera's pose in the world: translation = optical centre
+        tr = msg.transform.translation
+        np.testing.assert_allclose([tr.x, tr.y, tr.z], [3.0, -2.5, 1.6], atol=1e-12)
+    bad = build("geometry_msgs/msg/TransformStamped", fields)
+    bad.transform.rotation.w *= 2.0
+    with pytest.raises(MessageError, match=r"^/tf_static: field 'transform': .*not normalised"):
+        transform_to_extrinsics(bad, "/tf_static")
+
+
+def test_camera_info_round_trip_rosbags_and_rclpy():
+    cam = _camera()
+    fields = camera_info_message_fields(cam, 99, "C1_optical_frame")
+    for msg in (build("sensor_msgs/msg/CameraInfo", fields),
+                deserialize_message(serialize_message(fill_message(CameraInfo(), fields)),
+                                    CameraInfo)):
+        assert msg.distortion_model == "plumb_bob" and header_stamp_ns(msg) == 99
+        back = camera_from_info_message(msg, "/C1/camera_info", "C1", cam.R, cam.t)
+        for name in ("width", "height", "fx", "fy", "cx", "cy", "skew"):
+            assert getattr(back, name) == pytest.approx(getattr(cam, name), abs=1e-12), name
+        np.testing.assert_allclose(back.dist, cam.dist, atol=1e-15)
+
+
+def test_camera_info_error_names_topic():
+    fields = camera_info_message_fields(_camera(), 0, "C1_optical_frame")
+    fields["k"] = np.zeros(9)  # an uncalibrated camera
+    msg = build("sensor_msgs/msg/CameraInfo", fields)
+    with pytest.raises(MessageError, match=r"^/C1/camera_info: "):
+        camera_from_info_message(msg, "/C1/camera_info", "C1", np.eye(3), np.zeros(3))
