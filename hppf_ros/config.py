@@ -32,10 +32,34 @@ class ModelConfig:
 
 @dataclasses.dataclass
 class ObserveConfig:
-    """Per-camera observation: foreground, edges, colour."""
+    """Per-camera observation: foreground, edges, colour (see ``hppf_ros.observe``).
+
+    Risks are given as log10 because YAML 1.1 reads ``1e80`` as a string and the values
+    span 80 decades; a pixel is foreground when its background likelihood is below
+    ``1 / (256**3 * 10**log10_risk)`` (HumanEva ``BackgroundSubtraction.m``). The defaults
+    are HumanEva-II's C1..C4 risks; other cameras get ``bg_default_log10_risk`` (risk 1,
+    the HumanEva-I default).
+    """
 
     edge_threshold: float = 0.02
     min_blob_px: int = 10
+    keep_largest_blob: bool = False
+    bg_risk_cameras: list[str] = dataclasses.field(
+        default_factory=lambda: ["C1", "C2", "C3", "C4"]
+    )
+    bg_log10_risk: list[float] = dataclasses.field(
+        default_factory=lambda: [80.0, 60.0, 30.0, 80.0]
+    )
+    bg_default_log10_risk: float = 0.0
+    adaptive_method: str = "mog2"
+    adaptive_history: int = 100
+    adaptive_threshold: float = 16.0
+    adaptive_learning_rate: float = -1.0
+    adaptive_warmup_frames: int = 10
+    foreground_blur_sigma_px: float = 2.0
+    edge_distance_scale_px: float = 3.0
+    colour_space: str = "hsv"
+    colour_bins: list[int] = dataclasses.field(default_factory=lambda: [8, 4, 4])
 
 
 @dataclasses.dataclass

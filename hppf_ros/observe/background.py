@@ -1,0 +1,291 @@
+"""Foreground masks: HumanEva's per-pixel Gaussian background model and an adaptive one.
+
+``GaussianBackground`` is the reference background subtraction of the HumanEva toolbox
+(``BackgroundSubtraction.m``): every background recording ("set") gives each pixel and
+channel a Gaussian (mean, variance over the set's frames, images as floats in [0, 1],
+variance 0 replaced by 1e-3); the sets are the equally weighted components of a mixture,
+and a pixel is foreground when
+
+    sum_f (1/F) prod_c N(x_c | mean_fc, var_fc) < 1 / (256**3 * risk).
+
+The products are far below the float range (risk 1e80 puts the threshold near 1e-88), so
+the test is done in log space, and everything that does not depend on the frame is folded
+into per-pixel constants when the model is built: with ``q_f = sum_c w_fc (x_c - m_fc)**2``
+(``x`` in 0..255 units, ``w = 1 / (2 var 255**2)``) a single set is just ``q > T`` with a
+per-pixel ``T``, and a mixture is a log-sum-exp over a handful of sets.
+
+What it can see: the threshold sits ``log(256**3 risk)`` nats below the density peak, so a
+pixel must differ from its background by many noise standard deviations. With sensor noise
+of 3 grey levels and risk 1e80 (HumanEva-II C1, C4), a pixel is foreground when
+``sum_c ((x_c - m_c) / sigma_c)**2 > ~420``: about 36 grey levels in every channel, or 62
+in one. Risks are configurable per camera (``observe.bg_log10_risk``).
+
+``AdaptiveBackground`` wraps OpenCV's MOG2 / KNN subtractors for sequences without
+background recordings. Warm-up: its first frames only build the model (OpenCV marks
+everything foreground on the first frame), so for the first ``warmup_frames`` frames the
+mask is reported empty and ``ready`` is False; an empty mask scores every particle the same,
+which makes the silhouette terms uninformative rather than misleading. On static
+backgrounds with a few grey levels of noise MOG2 settles within 5 frames and KNN within
+4, hence the default of 10. As with any adaptive model, a person standing still for about
+``history`` frames fades into the background.
+
+Both are followed by ``remove_small_blobs`` (4-connected components smaller than
+``min_blob_px`` pixels are removed, as in the toolbox).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import cv2
+import numpy as np
+
+from hppf_ros.config import ObserveConfig
+from hppf_ros.observe.errors import ObserveError
+
+#: Variance that replaces an exactly zero per-pixel variance (HumanEva toolbox), [0, 1]^2.
+ZERO_VARIANCE = 1e-3
+
+_LOG_256_CUBED = 3.0 * 8.0 * math.log(2.0)
+
+
+def log10_risk_for(camera: str, cfg: ObserveConfig) -> float:
+    """The configured log10 risk of ``camera``: its entry in ``bg_risk_cameras``, else default."""
+    if len(cfg.bg_risk_cameras) != len(cfg.bg_log10_risk):
+        raise ObserveError(
+            f"observe.bg_risk_cameras has {len(cfg.bg_risk_cameras)} names but "
+            f"observe.bg_log10_risk has {len(cfg.bg_log10_risk)} values"
+        )
+    for name, value in zip(cfg.bg_risk_cameras, cfg.bg_log10_risk, strict=True):
+        if name == camera:
+            return float(value)
+    return float(cfg.bg_default_log10_risk)
+
+
+def remove_small_blobs(mask: np.ndarray, min_px: int, keep_largest: bool = False) -> np.ndarray:
+    """Drop 4-connected foreground components of fewer than ``min_px`` pixels.
+
+    ``mask`` is ``(H, W)`` uint8 or bool, nonzero = foreground; returns uint8 0/1. With
+    ``keep_largest`` only the largest surviving component is kept (the toolbox option).
+    """
+    mask = np.ascontiguousarray(mask, dtype=np.uint8) if mask.dtype != np.uint8 else mask
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(
+        mask, connectivity=4, ltype=cv2.CV_32S
+    )
+    areas = stats[:, cv2.CC_STAT_AREA].copy()
+    areas[0] = 0  # label 0 is the background
+    keep = areas >= max(int(min_px), 1)
+    if keep_largest and count > 1 and keep.any():
+        keep = np.zeros_like(keep)
+        keep[int(np.argmax(areas))] = True
+    keep[0] = False
+    return keep.astype(np.uint8)[labels]
+
+
+def _as_frame_sets(camera: str, background_sets: object) -> list[list[np.ndarray]]:
+    """Normalise the accepted inputs to a list of sets, each a list of (H, W, 3) frames.
+
+    Accepted: one set given as a list of frames or an ``(N, H, W, 3)`` array, or a list of
+    such sets (mixture components).
+    """
+    if isinstance(background_sets, np.ndarray):
+        background_sets = [background_sets]
+    if not isinstance(background_sets, Sequence) or len(background_sets) == 0:
+        raise ObserveError(f"camera {camera}: expected background frames, got none")
+    first = background_sets[0]
+    if isinstance(first, np.ndarray) and first.ndim == 3:
+        background_sets = [background_sets]  # a single set given as a list of frames
+    sets: list[list[np.ndarray]] = []
+    for i, s in enumerate(background_sets):
+        frames = list(s) if isinstance(s, np.ndarray) and s.ndim == 4 else s
+        if not isinstance(frames, Sequence) or len(frames) == 0:
+            raise ObserveError(f"camera {camera}: background set {i} has no frames")
+        sets.append(list(frames))
+    return sets
+
+
+class GaussianBackground:
+    """HumanEva's per-pixel Gaussian mixture background model (see the module docstring).
+
+    Construct from per-set means and variances (``from_moments``, e.g. a HumanEva
+    ``Background_(<CAM>).mat``) or learn them from frames (``fit``).
+    """
+
+    def __init__(
+        self,
+        means: Sequence[np.ndarray],
+        variances: Sequence[np.ndarray],
+        log10_risk: float,
+        camera: str = "camera",
+    ) -> None:
+        """Fold the per-set moments (floats in [0, 1], ``(H, W, 3)`` each) into constants."""
+        if len(means) == 0 or len(means) != len(variances):
+            raise ObserveError(
+                f"camera {camera}: need as many background means as variances (>= 1), "
+                f"got {len(means)} and {len(variances)}"
+            )
+        shape = np.shape(means[0])
+        for i, (m, v) in enumerate(zip(means, variances, strict=True)):
+            if np.shape(m) != shape or np.shape(v) != shape or len(shape) != 3 or shape[2] != 3:
+                raise ObserveError(
+                    f"camera {camera}: background set {i} has mean {np.shape(m)} and variance "
+                    f"{np.shape(v)}, expected both (H, W, 3) like set 0 {shape}"
+                )
+        self.camera = camera
+        self.shape = (int(shape[0]), int(shape[1]))
+        self.log10_risk = float(log10_risk)
+        n_sets = len(means)
+        log_threshold = -_LOG_256_CUBED - self.log10_risk * math.log(10.0)
+        self._mean255: list[np.ndarray] = []
+        self._weight: list[np.ndarray] = []
+        # Per-set per-pixel log-density offset relative to the threshold:
+        # log((1/F) prod_c N(x_c)) - log_threshold = offset - q.
+        self._offset: list[np.ndarray] = []
+        for m, v in zip(means, variances, strict=True):
+            var = np.asarray(v, dtype=np.float64)
+            if not np.all(np.isfinite(var)) or np.any(var < 0):
+                raise ObserveError(f"camera {camera}: background variances must be finite, >= 0")
+            var = np.where(var == 0.0, ZERO_VARIANCE, var)
+            self._mean255.append(np.ascontiguousarray(np.asarray(m) * 255.0, dtype=np.float32))
+            self._weight.append(np.ascontiguousarray(1.0 / (2.0 * var * 255.0**2), np.float32))
+            offset = -0.5 * np.log(2.0 * math.pi * var).sum(axis=2) - math.log(n_sets)
+            self._offset.append(np.ascontiguousarray(offset - log_threshold, dtype=np.float32))
+        self._ones = np.ones((1, 3), np.float32)
+
+    @classmethod
+    def fit(
+        cls, background_sets: object, log10_risk: float, camera: str = "camera"
+    ) -> GaussianBackground:
+        """Learn per-set means and variances from uint8 RGB frames.
+
+        ``background_sets``: one set (a list of ``(H, W, 3)`` uint8 frames or an
+        ``(N, H, W, 3)`` array) or a list of sets, one mixture component each. The
+        variance is the sample variance (N - 1, as MATLAB's ``var``), 0 for a single frame.
+        """
+        sets = _as_frame_sets(camera, background_sets)
+        means, variances = [], []
+        shape = None
+        for i, frames in enumerate(sets):
+            total = None
+            total_sq = None
+            for j, frame in enumerate(frames):
+                frame = np.asarray(frame)
+                if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
+                    raise ObserveError(
+                        f"camera {camera}: background set {i} frame {j}: expected (H, W, 3) "
+                        f"uint8 RGB, got {frame.shape} {frame.dtype}"
+                    )
+                if shape is None:
+                    shape = frame.shape
+                elif frame.shape != shape:
+                    raise ObserveError(
+                        f"camera {camera}: background set {i} frame {j} is {frame.shape}, "
+                        f"expected {shape} like the first frame"
+                    )
+                x = frame.astype(np.float64) / 255.0
+                total = x if total is None else total + x
+                total_sq = x * x if total_sq is None else total_sq + x * x
+            n = len(frames)
+            mean = total / n
+            var = np.maximum(total_sq - n * mean * mean, 0.0) / (n - 1) if n > 1 else mean * 0.0
+            means.append(mean)
+            variances.append(var)
+        return cls(means, variances, log10_risk, camera)
+
+    @property
+    def ready(self) -> bool:
+        """Always True: a model learnt from background frames needs no warm-up."""
+        return True
+
+    @property
+    def n_sets(self) -> int:
+        """Number of mixture components (background recordings)."""
+        return len(self._mean255)
+
+    def log_margin(self, image: np.ndarray) -> np.ndarray:
+        """``log(mixture likelihood) - log(threshold)`` per pixel, ``(H, W)`` float32.
+
+        Negative = foreground. Exposed for diagnostics and for choosing a risk.
+        """
+        terms = [self._set_margin(image, f) for f in range(self.n_sets)]
+        if len(terms) == 1:
+            return terms[0]
+        stacked = np.stack(terms)
+        top = stacked.max(axis=0)
+        np.subtract(stacked, top, out=stacked)
+        np.exp(stacked, out=stacked)
+        return top + np.log(stacked.sum(axis=0))
+
+    def _set_margin(self, image: np.ndarray, f: int) -> np.ndarray:
+        d = cv2.subtract(image, self._mean255[f], dtype=cv2.CV_32F)
+        cv2.multiply(d, d, dst=d)
+        cv2.multiply(d, self._weight[f], dst=d)
+        q = cv2.transform(d, self._ones)
+        return cv2.subtract(self._offset[f], q)
+
+    def foreground(self, image: np.ndarray) -> np.ndarray:
+        """Raw foreground mask ``(H, W)`` uint8 0/1 of a uint8 RGB image (before blob removal)."""
+        if self.n_sets == 1:
+            d = cv2.subtract(image, self._mean255[0], dtype=cv2.CV_32F)
+            cv2.multiply(d, d, dst=d)
+            cv2.multiply(d, self._weight[0], dst=d)
+            q = cv2.transform(d, self._ones)
+            return (q > self._offset[0]).view(np.uint8)
+        return (self.log_margin(image) < 0.0).view(np.uint8)
+
+
+class AdaptiveBackground:
+    """OpenCV MOG2 / KNN background subtraction for sequences without background frames.
+
+    See the module docstring for the warm-up behaviour. ``threshold`` is MOG2's
+    ``varThreshold`` (squared Mahalanobis distance) or KNN's ``dist2Threshold`` (squared
+    distance in grey levels); ``learning_rate`` -1 lets OpenCV use 1 / min(frames, history).
+    """
+
+    def __init__(
+        self,
+        method: str = "mog2",
+        history: int = 100,
+        threshold: float = 16.0,
+        learning_rate: float = -1.0,
+        warmup_frames: int = 10,
+        camera: str = "camera",
+    ) -> None:
+        """Create the OpenCV subtractor (shadow detection off: shadows are not people)."""
+        if method == "mog2":
+            self._sub = cv2.createBackgroundSubtractorMOG2(
+                history=int(history), varThreshold=float(threshold), detectShadows=False
+            )
+        elif method == "knn":
+            self._sub = cv2.createBackgroundSubtractorKNN(
+                history=int(history), dist2Threshold=float(threshold), detectShadows=False
+            )
+        else:
+            raise ObserveError(
+                f"camera {camera}: observe.adaptive_method must be 'mog2' or 'knn', got {method!r}"
+            )
+        if warmup_frames < 1:
+            raise ObserveError(f"camera {camera}: observe.adaptive_warmup_frames must be >= 1")
+        self.camera = camera
+        self.method = method
+        self.learning_rate = float(learning_rate)
+        self.warmup_frames = int(warmup_frames)
+        self.frames_seen = 0
+
+    @property
+    def ready(self) -> bool:
+        """Whether the warm-up is over (the next masks are real, not empty)."""
+        return self.frames_seen >= self.warmup_frames
+
+    def foreground(self, image: np.ndarray) -> np.ndarray:
+        """Update the model with ``image`` and return its mask ``(H, W)`` uint8 0/1.
+
+        Empty during the warm-up (the first ``warmup_frames`` calls).
+        """
+        was_ready = self.ready
+        raw = self._sub.apply(image, learningRate=self.learning_rate)
+        self.frames_seen += 1
+        if not was_ready:
+            return np.zeros(raw.shape, np.uint8)
+        return (raw > 127).view(np.uint8)
