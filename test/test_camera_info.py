@@ -1,6 +1,8 @@
 """CameraInfo fields <-> Camera, with binning and ROI, on dicts and real message objects."""
 
 import math
+import subprocess
+import sys
 from array import array
 
 import numpy as np
@@ -180,3 +182,12 @@ def test_missing_field_and_negative_focal_length():
     info["k"][4] = -764.0
     with pytest.raises(CalibrationError, match="focal lengths must be positive"):
         camera_from_info(info, "C3", cam.R, cam.t)
+
+
+def test_camera_package_imports_no_ros():
+    banned = ("rclpy", "sensor_msgs", "geometry_msgs", "rosbags", "hppf_ros.data")
+    code = (f"import sys, hppf_ros.camera; banned = {banned!r}; "
+            "bad = [m for m in sys.modules for b in banned if m == b or m.startswith(b + '.')]; "
+            "print(bad); sys.exit(1 if bad else 0)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout + done.stderr
