@@ -17,7 +17,8 @@ def test_hsv_and_rgb_labels_match_the_formula():
     img = rng.integers(0, 256, (49, 65, 3), dtype=np.uint8)
     hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV).astype(int)
     q = ColourQuantiser("hsv", [6, 3, 2])
-    want = ((hsv[..., 0] * 6 // 180) * 3 + hsv[..., 1] * 3 // 256) * 2 + hsv[..., 2] * 2 // 256
+    hue_bin = ((hsv[..., 0] + 15) % 180) * 6 // 180  # bins of 30 hue units, red centred
+    want = (hue_bin * 3 + hsv[..., 1] * 3 // 256) * 2 + hsv[..., 2] * 2 // 256
     got = q.labels(img)
     assert got.dtype == np.int16 and got.shape == (49, 65) and q.n_bins == 36
     np.testing.assert_array_equal(got, want)
@@ -25,6 +26,16 @@ def test_hsv_and_rgb_labels_match_the_formula():
     q = ColourQuantiser("rgb", [4, 4, 4])
     want = ((rgb[..., 0] // 64) * 4 + rgb[..., 1] // 64) * 4 + rgb[..., 2] // 64
     np.testing.assert_array_equal(q.labels(img), want)
+
+
+def test_red_does_not_straddle_the_hue_wrap():
+    rng = np.random.default_rng(5)
+    red = np.clip(np.array([200, 40, 40]) + rng.normal(0, 4, (50, 50, 3)), 0, 255)
+    labels = ColourQuantiser("hsv", [8, 4, 4]).labels(red.round().astype(np.uint8))
+    hue = cv2.cvtColor(red.round().astype(np.uint8), cv2.COLOR_RGB2HSV)[..., 0]
+    assert (hue > 170).any() and (hue < 10).any()  # the noise does cross the wrap
+    assert np.bincount(labels.ravel() // 16).argmax() == 0
+    assert (labels // 16 == 0).mean() == 1.0
 
 
 def test_quantiser_rejects_bad_settings():

@@ -31,7 +31,9 @@ class ColourQuantiser:
     """Maps a uint8 RGB image to an ``(H, W)`` int16 bin-index image.
 
     The bin index of channel bins ``(b0, b1, b2)`` is ``(b0 * n1 + b1) * n2 + b2`` with
-    ``b_k = value_k * n_k // range_k``.
+    ``b_k = floor(value_k * n_k / range_k)``. Hue (OpenCV's 0..179) is first shifted by half
+    a bin, modulo 180, so that pure red is the centre of bin 0: unshifted, red sits on the
+    wrap-around and sensor noise splits a red shirt between the first and the last bin.
     """
 
     def __init__(self, space: str = "hsv", bins: Sequence[int] = (8, 4, 4)) -> None:
@@ -51,7 +53,10 @@ class ColourQuantiser:
         values = np.arange(256)
         lut = np.empty((1, 256, 3), np.int16)
         for k, (n, rng, stride) in enumerate(zip(bins, _RANGES[space], strides, strict=True)):
-            lut[0, :, k] = np.minimum(values * n // rng, n - 1) * stride
+            shifted = values.astype(np.float64)
+            if space == "hsv" and k == 0:
+                shifted = (shifted + 0.5 * rng / n) % rng  # centre bin 0 on red (hue wraps)
+            lut[0, :, k] = np.minimum(np.floor(shifted * n / rng), n - 1) * stride
         self._lut = lut
         self._ones = np.ones((1, 3), np.float32)
 
