@@ -137,3 +137,18 @@ def test_background_input_errors_name_the_camera():
         GaussianBackground.fit([], 0.0, "C3")
     with pytest.raises(ObserveError, match="camera C3: background set 1 has no frames"):
         GaussianBackground.fit([[good], []], 0.0, "C3")
+
+
+def test_mixture_shortcut_is_exact_near_the_threshold():
+    # Two identical sets are the same model as one set, but every pixel whose margin is in
+    # [0, log 2) is "unsure" for the shortcut (each set alone says foreground).
+    mean = np.full((3, 256, 3), 0.2)
+    var = np.full((3, 256, 3), 0.01)
+    ramp = np.broadcast_to(np.arange(256, dtype=np.uint8)[None, :, None], (3, 256, 3)).copy()
+    single = GaussianBackground([mean], [var], 2.0)
+    double = GaussianBackground([mean, mean], [var, var], 2.0)
+    margin = single.log_margin(ramp)
+    assert ((margin >= 0) & (margin < math.log(2))).sum() >= 3  # the window is exercised
+    assert (margin < 0).any() and (margin >= 0).any()
+    np.testing.assert_array_equal(double.foreground(ramp), single.foreground(ramp))
+    np.testing.assert_allclose(double.log_margin(ramp), margin, atol=1e-4)

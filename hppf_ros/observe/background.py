@@ -70,17 +70,16 @@ def remove_small_blobs(mask: np.ndarray, min_px: int, keep_largest: bool = False
     ``keep_largest`` only the largest surviving component is kept (the toolbox option).
     """
     mask = np.ascontiguousarray(mask, dtype=np.uint8) if mask.dtype != np.uint8 else mask
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(
-        mask, connectivity=4, ltype=cv2.CV_32S
-    )
-    areas = stats[:, cv2.CC_STAT_AREA].copy()
+    # Areas by bincount: cv2.connectedComponentsWithStats costs 3x more for stats we ignore.
+    count, labels = cv2.connectedComponents(mask, connectivity=4, ltype=cv2.CV_32S)
+    areas = np.bincount(labels.ravel(), minlength=count)
     areas[0] = 0  # label 0 is the background
     keep = areas >= max(int(min_px), 1)
     if keep_largest and count > 1 and keep.any():
         keep = np.zeros_like(keep)
         keep[int(np.argmax(areas))] = True
     keep[0] = False
-    return keep.astype(np.uint8)[labels]
+    return np.take(keep.astype(np.uint8), labels)
 
 
 def _as_frame_sets(camera: str, background_sets: object) -> list[list[np.ndarray]]:
@@ -211,11 +210,7 @@ class GaussianBackground:
         terms = [self._set_margin(image, f) for f in range(self.n_sets)]
         if len(terms) == 1:
             return terms[0]
-        stacked = np.stack(terms)
-        top = stacked.max(axis=0)
-        np.subtract(stacked, top, out=stacked)
-        np.exp(stacked, out=stacked)
-        return top + np.log(stacked.sum(axis=0))
+        return _logsumexp(np.stack(terms))
 
     def _set_margin(self, image: np.ndarray, f: int) -> np.ndarray:
         d = cv2.subtract(image, self._mean255[f], dtype=cv2.CV_32F)
@@ -232,7 +227,25 @@ class GaussianBackground:
             cv2.multiply(d, self._weight[0], dst=d)
             q = cv2.transform(d, self._ones)
             return (q > self._offset[0]).view(np.uint8)
-        return (self.log_margin(image) < 0.0).view(np.uint8)
+        # The mixture's log-sum-exp lies in [top, top + log F] with top the best set's
+        # margin, so only pixels with top in [-log F, 0) need it evaluated exactly.
+        terms = [self._set_margin(image, f) for f in range(self.n_sets)]
+        top = terms[0]
+        for t in terms[1:]:
+            top = cv2.max(top, t)
+        fg = top < 0.0
+        unsure = fg & (top >= -math.log(self.n_sets))
+        if unsure.any():
+            fg[unsure] = _logsumexp(np.stack([t[unsure] for t in terms])) < 0.0
+        return fg.view(np.uint8)
+
+
+def _logsumexp(stacked: np.ndarray) -> np.ndarray:
+    """``log(sum(exp(stacked), axis=0))`` without overflow; ``stacked`` is overwritten."""
+    top = stacked.max(axis=0)
+    np.subtract(stacked, top, out=stacked)
+    np.exp(stacked, out=stacked)
+    return top + np.log(stacked.sum(axis=0))
 
 
 class AdaptiveBackground:
