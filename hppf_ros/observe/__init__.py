@@ -1,1 +1,49 @@
-"""Per-camera observations for the likelihoods: foreground, edges, colour."""
+"""Per-camera observations for the likelihoods: foreground, edges, colour.
+
+Computed once per frame and camera (``Observer.observe``), never per particle; the
+likelihood reads them through the batched look-ups in ``sampling`` and ``colour``.
+"""
+
+from hppf_ros.observe.background import (
+    ZERO_VARIANCE,
+    AdaptiveBackground,
+    GaussianBackground,
+    log10_risk_for,
+    remove_small_blobs,
+)
+from hppf_ros.observe.colour import (
+    NO_LABEL,
+    ColourQuantiser,
+    bhattacharyya_coefficient,
+    bhattacharyya_distance,
+    histograms,
+)
+from hppf_ros.observe.edges import SOBEL_NORMALISER, edge_mask, gradient_magnitude, proximity
+from hppf_ros.observe.errors import ObserveError
+from hppf_ros.observe.observation import Observation, Observer, observe_frame_set
+from hppf_ros.observe.sampling import box_sums, pixel_index, sample, take
+
+__all__ = [
+    "NO_LABEL",
+    "SOBEL_NORMALISER",
+    "ZERO_VARIANCE",
+    "AdaptiveBackground",
+    "ColourQuantiser",
+    "GaussianBackground",
+    "Observation",
+    "ObserveError",
+    "Observer",
+    "bhattacharyya_coefficient",
+    "bhattacharyya_distance",
+    "box_sums",
+    "edge_mask",
+    "gradient_magnitude",
+    "histograms",
+    "log10_risk_for",
+    "observe_frame_set",
+    "pixel_index",
+    "proximity",
+    "remove_small_blobs",
+    "sample",
+    "take",
+]

@@ -1,0 +1,166 @@
+"""One camera's observation of one frame, computed once and shared by every particle.
+
+``Observer`` holds a camera's background model and settings; ``observe(image)`` returns
+an ``Observation`` whose maps are C-contiguous ``(H, W)`` arrays ready for
+``hppf_ros.observe.sampling`` look-ups:
+
+- ``foreground`` uint8 0/1: background subtraction, small blobs removed;
+- ``foreground_map`` float32: the mask blurred by a Gaussian of
+  ``foreground_blur_sigma_px`` (0 = the mask itself), so the silhouette term degrades
+  smoothly with projection error instead of flipping at the silhouette border;
+- ``foreground_integral`` int32 ``(H + 1, W + 1)``: ``cv2.integral`` of the mask, for
+  foreground counts in boxes (``sampling.box_sums``), used by the global likelihood;
+- ``edges`` uint8 0/1 and ``edge_map`` float32 proximity ``exp(-d / scale)`` (``edges``);
+- ``colour`` int16 bin labels (``colour``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+
+import cv2
+import numpy as np
+
+from hppf_ros.config import ObserveConfig
+from hppf_ros.frame import FrameSet
+from hppf_ros.observe.background import (
+    AdaptiveBackground,
+    GaussianBackground,
+    log10_risk_for,
+    remove_small_blobs,
+)
+from hppf_ros.observe.colour import ColourQuantiser
+from hppf_ros.observe.edges import grey, non_edges, proximity
+from hppf_ros.observe.errors import ObserveError
+
+
+@dataclasses.dataclass
+class Observation:
+    """Per-frame, per-camera observation maps (see the module docstring)."""
+
+    camera: str
+    foreground: np.ndarray
+    foreground_map: np.ndarray
+    foreground_integral: np.ndarray
+    edges: np.ndarray
+    edge_map: np.ndarray
+    colour: np.ndarray
+    colour_bins: int
+    foreground_ready: bool = True
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Image size ``(H, W)`` in pixels."""
+        return (int(self.foreground.shape[0]), int(self.foreground.shape[1]))
+
+
+class Observer:
+    """Turns one camera's images into ``Observation`` s.
+
+    With ``background`` frames (one set, or a list of sets = mixture components) the
+    HumanEva Gaussian model is learnt once here; without, an adaptive OpenCV model is used
+    and warms up on the first ``observe.adaptive_warmup_frames`` frames (their
+    observations have ``foreground_ready == False`` and an empty mask).
+    """
+
+    def __init__(
+        self,
+        camera: str,
+        cfg: ObserveConfig | None = None,
+        background: object | None = None,
+        shape: tuple[int, int] | None = None,
+    ) -> None:
+        """Build the camera's models; ``shape`` ``(H, W)`` is checked against every image."""
+        cfg = cfg if cfg is not None else ObserveConfig()
+        self.camera = camera
+        self.cfg = cfg
+        if cfg.edge_distance_scale_px <= 0:
+            raise ObserveError(f"camera {camera}: observe.edge_distance_scale_px must be > 0")
+        if cfg.foreground_blur_sigma_px < 0:
+            raise ObserveError(f"camera {camera}: observe.foreground_blur_sigma_px must be >= 0")
+        self.model: GaussianBackground | AdaptiveBackground
+        if background is not None:
+            self.model = GaussianBackground.fit(background, log10_risk_for(camera, cfg), camera)
+            if shape is not None and tuple(shape) != self.model.shape:
+                raise ObserveError(
+                    f"camera {camera}: background frames are {self.model.shape} (H, W), "
+                    f"camera is {tuple(shape)}"
+                )
+            shape = self.model.shape
+        else:
+            self.model = AdaptiveBackground(
+                cfg.adaptive_method,
+                cfg.adaptive_history,
+                cfg.adaptive_threshold,
+                cfg.adaptive_learning_rate,
+                cfg.adaptive_warmup_frames,
+                camera,
+            )
+        self.shape = None if shape is None else (int(shape[0]), int(shape[1]))
+        self.quantiser = ColourQuantiser(cfg.colour_space, cfg.colour_bins)
+
+    def _check(self, image: np.ndarray) -> np.ndarray:
+        if not isinstance(image, np.ndarray):
+            raise ObserveError(f"camera {self.camera}: expected a numpy image, got {type(image)}")
+        if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
+            raise ObserveError(
+                f"camera {self.camera}: expected an (H, W, 3) uint8 RGB image, "
+                f"got {image.shape} {image.dtype}"
+            )
+        if self.shape is None:
+            self.shape = (image.shape[0], image.shape[1])  # adaptive model: first image
+        elif image.shape[:2] != self.shape:
+            raise ObserveError(
+                f"camera {self.camera}: image is {image.shape[:2]} (H, W), expected {self.shape}"
+            )
+        return np.ascontiguousarray(image)
+
+    def observe(self, image: np.ndarray) -> Observation:
+        """All maps of one uint8 RGB ``(H, W, 3)`` image."""
+        cfg = self.cfg
+        image = self._check(image)
+        ready = self.model.ready
+        raw = self.model.foreground(image)
+        mask = remove_small_blobs(raw, cfg.min_blob_px, cfg.keep_largest_blob)
+        fg_map = mask.astype(np.float32)
+        if cfg.foreground_blur_sigma_px > 0:
+            fg_map = cv2.GaussianBlur(
+                fg_map, (0, 0), cfg.foreground_blur_sigma_px, borderType=cv2.BORDER_REPLICATE
+            )
+        integral = cv2.integral(mask, sdepth=cv2.CV_32S)
+        non_edge = non_edges(grey(image), cfg.edge_threshold)
+        edges = (non_edge == 0).view(np.uint8)
+        edge_map = proximity(non_edge, cfg.edge_distance_scale_px)
+        return Observation(
+            camera=self.camera,
+            foreground=mask,
+            foreground_map=fg_map,
+            foreground_integral=integral,
+            edges=edges,
+            edge_map=edge_map,
+            colour=self.quantiser.labels(image),
+            colour_bins=self.quantiser.n_bins,
+            foreground_ready=ready,
+        )
+
+
+def observe_frame_set(
+    frame_set: FrameSet, observers: Mapping[str, Observer] | Sequence[Observer]
+) -> list[Observation]:
+    """Observations of every view of ``frame_set``, in view order.
+
+    ``observers`` is keyed by camera name (a sequence is keyed by ``Observer.camera``);
+    a view without an observer is an error naming the camera.
+    """
+    by_name = observers if isinstance(observers, Mapping) else {o.camera: o for o in observers}
+    out = []
+    for view in frame_set.views:
+        observer = by_name.get(view.name)
+        if observer is None:
+            raise ObserveError(
+                f"frame set {frame_set.stamp_ns}: no observer for camera {view.name!r} "
+                f"(have {sorted(by_name)})"
+            )
+        out.append(observer.observe(view.image))
+    return out
