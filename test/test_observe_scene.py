@@ -151,6 +151,8 @@ def test_bad_images_name_the_camera(scene):
         observer.observe(scene["frame"][..., 0])
     with pytest.raises(ObserveError, match="camera C4: background frames are"):
         Observer("C4", ObserveConfig(), scene["background_frames"], shape=(480, 640))
+    with pytest.raises(ObserveError, match="camera C6: observe.adaptive_method"):
+        Observer("C6", ObserveConfig(adaptive_method="gmm"))
     adaptive = Observer("C5", ObserveConfig())
     adaptive.observe(scene["frame"])
     with pytest.raises(ObserveError, match="camera C5: image is"):

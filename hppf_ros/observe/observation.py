@@ -11,7 +11,12 @@ an ``Observation`` whose maps are C-contiguous ``(H, W)`` arrays ready for
 - ``foreground_integral`` int32 ``(H + 1, W + 1)``: ``cv2.integral`` of the mask, for
   foreground counts in boxes (``sampling.box_sums``), used by the global likelihood;
 - ``edges`` uint8 0/1 and ``edge_map`` float32 proximity ``exp(-d / scale)`` (``edges``);
-- ``colour`` int16 bin labels (``colour``).
+- ``colour`` int16 bin labels (``colour``), ``colour_bins`` of them;
+- ``foreground_ready`` False while an adaptive background model warms up (its mask is
+  then empty; see ``background``).
+
+Cost, measured on a 656x490 frame on the 2-core development machine: about 5.5 ms per
+camera with one background set, 7 ms with two (``test_observe_scene`` prints it).
 """
 
 from __future__ import annotations
