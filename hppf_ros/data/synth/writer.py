@@ -1,0 +1,257 @@
+"""Write a synthetic HumanEva-II sequence from a real mocap clip, in the real layout.
+
+The output is a HumanEva-II subject folder (humaneva.md 1.3, 7) that the HumanEva reader
+and the bag converter treat exactly like real data::
+
+    <root>/<subject>/Calibration_Data/C1.cal ... Cn.cal
+    <root>/<subject>/Image_Data/<action>_<trial>_(Ck)/img_0001.png ...   (60 Hz)
+    <root>/<subject>/Background/Background_1_(Ck)/img_0001.png ...       (empty room)
+    <root>/<subject>/Sync_Data/<action>_<trial>_(Ck).ofs                 (1, 1, 2)
+    <root>/<subject>/Mocap_Data/<action>_<trial>.mat (+ empty .c3d), Static.mat (+ .c3d),
+                                <subject>.mp
+    <root>/synth_<subject>_<action>_<trial>.json                         (provenance)
+
+Timing: the clip (120 Hz) is centred horizontally in the capture area; video frame F
+(1-based, 60 Hz) shows clip sample ``i0 + 2 (F - 1)`` with ``i0 = round(start * 120)`` and
+is mocap row ``2F - 1`` (hardware sync, ``.ofs`` = 1, 1, 2). The mocap trial has
+``2 n + 2`` rows (humaneva.md 7.4); rows past the clip's end repeat its last sample.
+
+The subject folder is assembled in a hidden temporary sibling and renamed into place
+when complete, so an interrupted run leaves no half-written sequence.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import shutil
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from hppf_ros import __version__
+from hppf_ros.camera import Camera, write_cal
+from hppf_ros.data.clips import Clip
+from hppf_ros.data.humaneva.sync import OffsetFile, write_ofs
+from hppf_ros.data.humaneva.write import write_mocap_mat, write_mp
+from hppf_ros.data.synth.body import BodyShape, build_body
+from hppf_ros.data.synth.markers import synthesise_mocap
+from hppf_ros.data.synth.render import CameraRays, add_sensor_noise, render_body
+from hppf_ros.data.synth.rig import RigSpec, check_visibility, fit_rig
+from hppf_ros.data.synth.scene import Scene
+from hppf_ros.data.synth.skeleton import clip_pose, rest_pose
+
+MOCAP_RATE_HZ = 120.0
+VIDEO_RATE_HZ = 60.0
+#: Rows of the static trial (a neutral T-pose).
+STATIC_ROWS = 5
+#: Extra room around the camera circle, m.
+ROOM_MARGIN_M = 2.0
+
+
+class SynthError(ValueError):
+    """The requested synthetic sequence cannot be made (bad clip, range or output folder)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SynthParams:
+    """Everything that determines a synthetic sequence (with the clip and the seed)."""
+
+    subject: str = "S2"
+    action: str = "Combo"
+    trial: int = 1
+    start_s: float = 0.0
+    seconds: float | None = None      # None: to the end of the clip
+    rig: RigSpec = dataclasses.field(default_factory=RigSpec)
+    noise_sigma: float = 2.0          # sensor noise, 8-bit levels
+    n_background: int = 10            # empty-room frames per camera
+    image_prefix: str = "img_"
+    png_compression: int = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class SynthResult:
+    """What was written, and the ground truth the construction targets.
+
+    ``targets_m[F - 1]`` are the 15 HumanEva joints of video frame F (world metres) that
+    the toolbox conversion of the written mocap reproduces; they equal the clip's
+    ``joints15`` at ``clip_indices`` plus ``offset_m`` except the head (see ``markers``).
+    """
+
+    root: Path
+    subject_dir: Path
+    cameras: list[Camera]
+    radius_m: float
+    offset_m: np.ndarray        # (3,) translation applied to the clip
+    clip_indices: np.ndarray    # (n,) clip sample of each video frame
+    targets_m: np.ndarray       # (n, 15, 3)
+    n_frames: int
+    render_seconds: float
+
+
+def _sequence_dirname(p: SynthParams, cam: str) -> str:
+    return f"{p.action}_{p.trial}_({cam})"
+
+
+def frame_range(clip: Clip, start_s: float, seconds: float | None) -> tuple[int, int]:
+    """``(i0, n)``: first clip sample and number of 60 Hz video frames."""
+    if abs(clip.fps - MOCAP_RATE_HZ) > 1e-9:
+        raise SynthError(
+            f"clip {clip.name}: HumanEva-II needs 120 Hz mocap (2 rows per 60 Hz video "
+            f"frame), the clip is {clip.fps} Hz"
+        )
+    if start_s < 0 or start_s >= clip.seconds:
+        raise SynthError(f"clip {clip.name}: --start {start_s} s outside 0..{clip.seconds:.3f} s")
+    i0 = int(round(start_s * clip.fps))
+    n_max = (clip.n_frames - 1 - i0) // 2 + 1
+    if seconds is None:
+        return i0, n_max
+    n = int(math.floor(seconds * VIDEO_RATE_HZ + 1e-9))
+    if n < 1 or n > n_max:
+        raise SynthError(
+            f"clip {clip.name}: --seconds {seconds} gives {n} video frames; from "
+            f"--start {start_s} s the clip has {n_max} ({n_max / VIDEO_RATE_HZ:.3f} s)"
+        )
+    return i0, n
+
+
+def _write_png(path: Path, rgb: np.ndarray, compression: int) -> None:
+    if not cv2.imwrite(str(path), np.ascontiguousarray(rgb[..., ::-1]),
+                       [cv2.IMWRITE_PNG_COMPRESSION, compression]):
+        raise SynthError(f"{path}: could not write PNG")
+
+
+def write_sequence(clip: Clip, root: str | Path, params: SynthParams,
+                   rng: np.random.Generator, force: bool = False,
+                   progress: Callable[[str], None] | None = None) -> SynthResult:
+    """Render and write one synthetic sequence under ``root/<subject>``.
+
+    ``rng`` drives everything random (body shape and clothes, camera jitter, room texture,
+    sensor noise): the same generator state gives byte-identical files. An existing
+    ``root/<subject>`` is an error unless ``force``, which replaces it once the new one is
+    complete.
+    """
+    t_start = time.perf_counter()
+    root = Path(root)
+    final = root / params.subject
+    if final.exists() and not force:
+        raise SynthError(f"{final} already exists (remove it, choose another --out, or force)")
+    i0, n = frame_range(clip, params.start_s, params.seconds)
+    if params.n_background < 1:
+        raise SynthError(f"n_background must be >= 1, got {params.n_background}")
+    rows = np.minimum(i0 + np.arange(2 * n + 2), clip.n_frames - 1)
+    video = rows[0:2 * n:2]
+
+    # centre the path horizontally in the capture area; the floor stays at z = 0
+    hips = clip.joints15[video, 0]
+    offset = np.zeros(3)
+    offset[:2] = -0.5 * (hips[:, :2].min(axis=0) + hips[:, :2].max(axis=0))
+
+    shape_rng, rig_rng, scene_rng, noise_rng = rng.spawn(4)
+    shape = BodyShape.sample(shape_rng)
+    pose = clip_pose(clip, rows, offset)
+    body = build_body(pose, shape)
+    rest = rest_pose(clip, STATIC_ROWS)
+    mocap = synthesise_mocap(pose, body, rest, build_body(rest, shape), shape, params.subject)
+    targets_m = mocap.targets_mm[0:2 * n:2] / 1000.0
+
+    visible = np.concatenate([pose.positions_m[0:2 * n:2].reshape(-1, 3),
+                              targets_m.reshape(-1, 3)])
+    cameras, radius = fit_rig(params.rig, visible, rig_rng)
+    scene = Scene.sample(radius + ROOM_MARGIN_M, scene_rng)
+
+    root.mkdir(parents=True, exist_ok=True)
+    tmp = root / f".{params.subject}.partial-{os.getpid()}"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    try:
+        cameras = _write_files(tmp, params, cameras, mocap)
+        check_visibility(cameras, visible, params.rig.margin_px / 2)
+        digits = max(4, len(str(max(n, params.n_background))))
+        for cam, cam_rng in zip(cameras, noise_rng.spawn(len(cameras)), strict=True):
+            view = CameraRays.of(cam)
+            background, depth = scene.render(view)
+            bg_dir = tmp / "Background" / f"Background_1_({cam.name})"
+            bg_dir.mkdir(parents=True)
+            for b in range(params.n_background):
+                _write_png(bg_dir / f"{params.image_prefix}{b + 1:0{digits}d}.png",
+                           add_sensor_noise(background, params.noise_sigma, cam_rng),
+                           params.png_compression)
+            img_dir = tmp / "Image_Data" / _sequence_dirname(params, cam.name)
+            img_dir.mkdir(parents=True)
+            for f in range(n):
+                image, _ = render_body(view, body, shape.palette, 2 * f, background, depth)
+                _write_png(img_dir / f"{params.image_prefix}{f + 1:0{digits}d}.png",
+                           add_sensor_noise(image, params.noise_sigma, cam_rng),
+                           params.png_compression)
+            if progress is not None:
+                progress(f"{cam.name}: {n} frames, {params.n_background} background frames")
+        if final.exists():
+            trash = root / f".{params.subject}.old-{os.getpid()}"
+            final.rename(trash)
+            tmp.rename(final)
+            shutil.rmtree(trash)
+        else:
+            tmp.rename(final)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    elapsed = time.perf_counter() - t_start
+    result = SynthResult(
+        root=root, subject_dir=final, cameras=cameras, radius_m=radius, offset_m=offset,
+        clip_indices=video, targets_m=targets_m, n_frames=n, render_seconds=elapsed,
+    )
+    _write_manifest(root, clip, params, result, mocap.p11_mm)
+    return result
+
+
+def _write_files(base: Path, params: SynthParams, cameras: list[Camera], mocap) -> list[Camera]:
+    """Calibration, sync and mocap files; returns the cameras as read back from the .cal.
+
+    The ``.cal`` format keeps 6 decimals, so the images are rendered with the cameras a
+    reader gets from the files, not the unrounded ones: pixels and files agree exactly.
+    """
+    cal_dir = base / "Calibration_Data"
+    sync_dir = base / "Sync_Data"
+    mocap_dir = base / "Mocap_Data"
+    for d in (cal_dir, sync_dir, mocap_dir):
+        d.mkdir(parents=True)
+    read_back = []
+    for cam in cameras:
+        path = cal_dir / f"{cam.name}.cal"
+        write_cal(path, cam.to_cal())
+        read_back.append(Camera.from_cal(path, cam.name, cam.width, cam.height))
+        write_ofs(sync_dir / f"{_sequence_dirname(params, cam.name)}.ofs",
+                  OffsetFile(im_st=1.0, mc_st=1.0, mc_sc=2.0))
+    stem = f"{params.action}_{params.trial}"
+    write_mocap_mat(mocap_dir / f"{stem}.mat", mocap.dynamic_mm, mocap.labels, MOCAP_RATE_HZ)
+    (mocap_dir / f"{stem}.c3d").touch()
+    write_mocap_mat(mocap_dir / "Static.mat", mocap.static_mm, mocap.labels, MOCAP_RATE_HZ)
+    (mocap_dir / "Static.c3d").touch()
+    write_mp(mocap_dir / f"{params.subject}.mp", mocap.mp)
+    return read_back
+
+
+def _write_manifest(root: Path, clip: Clip, params: SynthParams, result: SynthResult,
+                    p11_mm: float) -> None:
+    info = {
+        "generator": f"hppf_ros {__version__} hppf synth",
+        "clip": clip.name,
+        "params": dataclasses.asdict(params),
+        "frames": result.n_frames,
+        "cameras": [c.name for c in result.cameras],
+        "camera_radius_m": result.radius_m,
+        "offset_m": result.offset_m.tolist(),
+        "first_clip_sample": int(result.clip_indices[0]),
+        "torso_radius_p11_mm": p11_mm,
+        "render_seconds": round(result.render_seconds, 2),
+        "ground_truth": "15 joints = clip joints15 + offset, except the head: thorax origin + "
+                        "316.103 mm toward the clip's Head_end (toolbox constant)",
+    }
+    path = root / f"synth_{params.subject}_{params.action}_{params.trial}.json"
+    path.write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
