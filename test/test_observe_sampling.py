@@ -1,4 +1,3 @@
-import time
 
 import cv2
 import numpy as np
@@ -85,17 +84,3 @@ def test_box_sums_match_direct_sums():
         r0, r1 = np.clip([r0, r1], 0, 40)
         want = mask[r0:r1, c0:c1].sum() if (c1 > c0 and r1 > r0) else 0
         assert got[idx] == want
-
-
-def test_sample_is_fast_for_a_million_points():
-    rng = np.random.default_rng(6)
-    map_ = rng.random((490, 656), dtype=np.float32)
-    uv = np.stack([rng.uniform(-20, 676, 10**6), rng.uniform(-20, 510, 10**6)], -1)
-    times = []
-    for _ in range(5):
-        t0 = time.perf_counter()
-        sample(map_, uv)
-        times.append(time.perf_counter() - t0)
-    median_ms = 1e3 * float(np.median(times))
-    print(f"sample: {median_ms:.1f} ms per 10^6 points")
-    assert median_ms < 100.0

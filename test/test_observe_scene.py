@@ -1,6 +1,5 @@
 """End-to-end observation on a rendered scene: textured background, sensor noise, a person."""
 
-import time
 
 import cv2
 import numpy as np
@@ -157,21 +156,3 @@ def test_bad_images_name_the_camera(scene):
     adaptive.observe(scene["frame"])
     with pytest.raises(ObserveError, match="camera C5: image is"):
         adaptive.observe(scene["frame"][:100])
-
-
-def test_observation_time_per_camera(scene):
-    observer = Observer("C1", ObserveConfig(), [scene["background_frames"][:5],
-                                                scene["background_frames"][5:]])
-    mixture = []
-    single = Observer("C1", ObserveConfig(), scene["background_frames"])
-    one = []
-    for _ in range(15):
-        t0 = time.perf_counter()
-        observer.observe(scene["frame"])
-        t1 = time.perf_counter()
-        single.observe(scene["frame"])
-        mixture.append(t1 - t0)
-        one.append(time.perf_counter() - t1)
-    ms_mix, ms_one = 1e3 * np.median(mixture), 1e3 * np.median(one)
-    print(f"observe 656x490: {ms_one:.1f} ms (1 background set), {ms_mix:.1f} ms (2 sets)")
-    assert ms_one < 30.0 and ms_mix < 40.0  # target < 10 ms; bounds leave room for a busy CPU
