@@ -395,7 +395,7 @@ def test_approximate_output_independent_of_arrival_order(age_penalty, use_bounds
         n_topics = int(rng.integers(2, 5))
         streams = random_streams(rng, n_topics, 25)
         bounds = [int(np.diff(s).min()) for s in streams] if use_bounds else None
-        kw = dict(age_penalty=age_penalty, inter_message_lower_bounds_ns=bounds)
+        kw = {"age_penalty": age_penalty, "inter_message_lower_bounds_ns": bounds}
         reference, _, _ = run_approx(interleave(rng, streams), n_topics, **kw)
         assert len(reference) >= 5
         check_structure(streams, reference)
