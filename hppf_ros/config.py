@@ -63,6 +63,36 @@ class ObserveConfig:
 
 
 @dataclasses.dataclass
+class MotionConfig:
+    """Motion update (see ``hppf_ros.motion``): action primitive model and Gaussian diffusion.
+
+    ``clusters`` C and ``length`` D are the APM's training settings (``hppf train-apm``
+    defaults; a loaded model must have this D). ``apm_path`` '' uses the shipped model;
+    ``use_apm`` false gives plain diffusion. Per particle and step the AP prediction is used
+    with ``switching_probability`` (the paper: equal probability), else diffusion; an AP
+    prediction uses the difference form (7) with ``difference_probability``, else the NBFV
+    form (6); a limb partition uses its two segment BFVs instead of the limb BFV with
+    ``segment_probability``. ``heating`` H scales the cluster spread. Diffusion standard
+    deviations per 20 fps frame, by parameter kind (m or rad).
+    """
+
+    clusters: int = 80
+    length: int = 3
+    apm_path: str = ""
+    use_apm: bool = True
+    heating: float = 1.0
+    switching_probability: float = 0.5
+    difference_probability: float = 0.5
+    segment_probability: float = 0.5
+    diffusion_position_m: float = 0.05
+    diffusion_yaw_rad: float = 0.05
+    diffusion_spine_rad: float = 0.05
+    diffusion_head_rad: float = 0.03
+    diffusion_arm_rad: float = 0.1
+    diffusion_leg_rad: float = 0.1
+
+
+@dataclasses.dataclass
 class TrackerConfig:
     """Root of the configuration tree."""
 
@@ -71,6 +101,7 @@ class TrackerConfig:
     algorithm: str = "hppf"
     model: ModelConfig = dataclasses.field(default_factory=ModelConfig)
     observe: ObserveConfig = dataclasses.field(default_factory=ObserveConfig)
+    motion: MotionConfig = dataclasses.field(default_factory=MotionConfig)
 
 
 def _field_types(cls: type) -> dict[str, Any]:
