@@ -1,0 +1,65 @@
+"""``hppf synth``: render a synthetic HumanEva-II sequence from a real mocap clip.
+
+Example: ``hppf synth --clip cmu_07_01_walk --out data/synth`` writes ``data/synth/S2/``
+in the real HumanEva-II layout (calibration, 60 Hz PNG frames of four cameras, background
+frames, sync files, mocap ``.mat`` and ``.mp``), so the HumanEva reader and
+``hppf humaneva2bag`` treat it exactly like the real data set. Ground truth comes out of
+the mocap files through the toolbox conversion; see ``hppf_ros.data.synth.markers``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+from typing import Any
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``synth`` subcommand."""
+    p = subparsers.add_parser("synth", help="render a synthetic HumanEva-II sequence",
+                              description=__doc__,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--clip", required=True,
+                   help="clip npz path or shipped clip name (e.g. cmu_07_01_walk)")
+    p.add_argument("--out", required=True, type=Path, help="dataset root to write into")
+    p.add_argument("--subject", default="S2", help="subject folder name (default S2)")
+    p.add_argument("--action", default="Combo", help="action name (default Combo)")
+    p.add_argument("--trial", type=int, default=1, help="trial number (default 1)")
+    p.add_argument("--seconds", type=float, default=None,
+                   help="length in seconds (default: to the end of the clip)")
+    p.add_argument("--start", type=float, default=0.0, help="start time in the clip, s")
+    p.add_argument("--cameras", type=int, default=4, help="number of cameras (default 4)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--width", type=int, default=656, help="image width, px (default 656)")
+    p.add_argument("--height", type=int, default=490, help="image height, px (default 490)")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing <out>/<subject> once the new one is complete")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Render and write the sequence; prints where it went and how long it took."""
+    import numpy as np
+
+    from hppf_ros.data.clips import ClipError, load_clip
+    from hppf_ros.data.synth.rig import RigError, RigSpec
+    from hppf_ros.data.synth.writer import SynthError, SynthParams, write_sequence
+
+    try:
+        clip = load_clip(args.clip)
+        params = SynthParams(
+            subject=args.subject, action=args.action, trial=args.trial,
+            start_s=args.start, seconds=args.seconds,
+            rig=dataclasses.replace(RigSpec(), n_cameras=args.cameras, width=args.width,
+                                    height=args.height),
+        )
+        result = write_sequence(clip, args.out, params, np.random.default_rng(args.seed),
+                                force=args.force, progress=lambda m: print(m, flush=True))
+    except (ClipError, SynthError, RigError) as exc:
+        print(f"hppf synth: {exc}", file=sys.stderr)
+        return 1
+    print(f"wrote {result.subject_dir}: {result.n_frames} frames x {len(result.cameras)} "
+          f"cameras, camera radius {result.radius_m:.2f} m, {result.render_seconds:.1f} s")
+    return 0

@@ -1,0 +1,72 @@
+"""The default synthetic sequence, rendered once and reused from a cache folder.
+
+Demos and tests that need a full-size sequence (``cmu_07_01_walk``, four cameras, the
+whole clip) call ``default_sequence()``. The folder name carries a hash of the generation
+parameters, the seed, the package version and the synthesiser's own source files, so a
+change to any of them renders afresh instead of reusing a stale cache. Rendering goes to a
+temporary sibling that is renamed into place only when complete.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from hppf_ros import __version__
+from hppf_ros.data.clips import load_clip
+
+DEFAULT_CLIP = "cmu_07_01_walk"
+DEFAULT_SEED = 0
+
+
+def default_cache_dir() -> Path:
+    """``$HPPF_CACHE``, else ``cache/`` in the source checkout (git-ignored), else in cwd."""
+    env = os.environ.get("HPPF_CACHE")
+    if env:
+        return Path(env)
+    repo = Path(__file__).resolve().parents[3]
+    if (repo / "setup.py").is_file() and (repo / "hppf_ros").is_dir():
+        return repo / "cache"
+    return Path.cwd() / "cache"
+
+
+def cache_key(clip: str, seed: int, params: object) -> str:
+    """Hash of everything that determines the rendered files."""
+    h = hashlib.sha256()
+    h.update(json.dumps({"clip": clip, "seed": seed, "version": __version__,
+                         "params": dataclasses.asdict(params)}, sort_keys=True).encode())
+    for src in sorted(Path(__file__).parent.glob("*.py")):
+        h.update(src.name.encode())
+        h.update(src.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def default_sequence(cache_dir: str | Path | None = None) -> Path:
+    """Dataset root of the default sequence (contains ``S2/``), rendering it if needed."""
+    from hppf_ros.data.synth.writer import SynthParams, write_sequence
+
+    params = SynthParams()
+    base = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    final = base / f"synth-{DEFAULT_CLIP}-{cache_key(DEFAULT_CLIP, DEFAULT_SEED, params)}"
+    if (final / params.subject).is_dir():
+        return final
+    base.mkdir(parents=True, exist_ok=True)
+    tmp = base / f".{final.name}.partial-{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        write_sequence(load_clip(DEFAULT_CLIP), tmp, params,
+                       np.random.default_rng(DEFAULT_SEED))
+        try:
+            tmp.rename(final)
+        except OSError:
+            if not (final / params.subject).is_dir():   # not a concurrent finisher: real error
+                raise
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return final
