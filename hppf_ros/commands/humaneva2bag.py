@@ -1,0 +1,68 @@
+"""``hppf humaneva2bag``: convert a HumanEva sequence into a rosbag2 bag (MCAP by default).
+
+Example: ``hppf humaneva2bag ~/HumanEva-II --subject S2 --action Combo --trial 1
+--out s2_combo1`` writes every third 60 Hz frame (20 frame sets per second) of C1..C4.
+See ``hppf_ros.data.bag.humaneva2bag`` for what the bag holds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from typing import Any
+
+from hppf_ros.data.bag.errors import BagError
+from hppf_ros.data.humaneva.errors import HumanEvaError
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``humaneva2bag`` subcommand."""
+    p = subparsers.add_parser(
+        "humaneva2bag", help="convert a HumanEva sequence to a rosbag2 bag",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("root", help="HumanEva root (the directory holding S1, S2, ...)")
+    p.add_argument("--subject", required=True, help="e.g. S2")
+    p.add_argument("--action", required=True, help="e.g. Combo")
+    p.add_argument("--trial", required=True, type=int, help="e.g. 1")
+    p.add_argument("--out", required=True, help="bag directory to create")
+    p.add_argument("--storage", default="mcap",
+                   help="rosbag2 storage plugin: mcap (default) or sqlite3")
+    p.add_argument("--step", type=int, default=3,
+                   help="keep every STEP-th 60 Hz frame (default 3 = 20 frame sets/s)")
+    p.add_argument("--cameras", default=None,
+                   help="comma-separated cameras, e.g. C1,C2 (default: all of the sequence)")
+    p.add_argument("--frames", default=None, metavar="A:B",
+                   help="inclusive synchronised frame ids, A: or :B allowed (default: all)")
+    p.add_argument("--force", action="store_true", help="replace an existing --out bag")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Convert; exit code 0 on success, 1 on a data or bag error (message on stderr)."""
+    # Heavy imports here, so `hppf --help` stays fast.
+    from hppf_ros.data.bag.humaneva2bag import convert_sequence, parse_frame_range
+    from hppf_ros.data.humaneva.sequence import HumanEvaSequence
+
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s: %(message)s")
+    cameras = [c.strip() for c in args.cameras.split(",") if c.strip()] if args.cameras else None
+    try:
+        first, last = parse_frame_range(args.frames) if args.frames else (None, None)
+        sequence = HumanEvaSequence(args.root, args.subject, args.action, args.trial,
+                                    cameras=cameras)
+        report = convert_sequence(sequence, args.out, storage=args.storage, step=args.step,
+                                  first=first, last=last, force=args.force,
+                                  progress=not args.no_progress)
+    except (HumanEvaError, BagError, ValueError, OSError) as err:
+        print(f"hppf humaneva2bag: error: {err}", file=sys.stderr)
+        return 1
+    written = report.frames_written
+    print(f"{report.path}: {len(written)} frame sets (frames {written[0]}..{written[-1]}, "
+          f"step {args.step}), {report.ground_truth_frames} with ground truth, "
+          f"{len(report.frames_skipped)} skipped, {report.storage}, {report.seconds:.1f} s",
+          file=sys.stderr)
+    if report.frames_skipped:
+        print(f"skipped frames (unreadable images): "
+              f"{[f for f, _ in report.frames_skipped]}", file=sys.stderr)
+    return 0
