@@ -59,15 +59,17 @@ def test_rgb_round_trip_is_bit_identical(make):
     np.testing.assert_array_equal(image_to_array(msg, TOPIC), rgb)
 
 
-def test_rosbags_and_rclpy_cdr_bytes_agree():
-    fields = image_fields(_rgb(), 42, "C1_optical_frame")
+def test_rosbags_and_rclpy_cdr_decode_each_other():
+    # Byte equality is not expected: Fast CDR leaves alignment padding uninitialised.
+    rgb = _rgb()
+    fields = image_fields(rgb, 42, "C1_optical_frame")
     raw_rosbags = serialize(_rosbags_image(fields))
     raw_rclpy = serialize_message(_rclpy_image(fields))
-    assert raw_rosbags == raw_rclpy
-    back = deserialize_message(raw_rosbags, Image)
-    np.testing.assert_array_equal(image_to_array(back, TOPIC),
-                                  image_to_array(deserialize(raw_rclpy, "sensor_msgs/msg/Image"),
-                                                 TOPIC))
+    assert len(raw_rosbags) == len(raw_rclpy)
+    for msg in (deserialize_message(raw_rosbags, Image),
+                deserialize(raw_rclpy, "sensor_msgs/msg/Image")):
+        assert (header_stamp_ns(msg), msg.header.frame_id) == (42, "C1_optical_frame")
+        np.testing.assert_array_equal(image_to_array(msg, TOPIC), rgb)
 
 
 def _fields(encoding: str, pixels: np.ndarray, step: int | None = None) -> dict:
