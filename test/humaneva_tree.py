@@ -14,9 +14,9 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from humaneva_pig import pig_markers
 
 from hppf_ros.camera import Camera, write_cal
-from hppf_ros.data.humaneva.pig import pig_markers
 from hppf_ros.data.humaneva.sync import OffsetFile, write_ofs
 from hppf_ros.data.humaneva.write import write_mocap_mat, write_mp
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from humaneva_pig import pig_markers
 from humaneva_tree import MP_VALUES, example_centres, example_markers
 
 from hppf_ros.data.humaneva.body_pose import (
@@ -18,7 +19,6 @@ from hppf_ros.data.humaneva.body_pose import (
     y_rotation,
 )
 from hppf_ros.data.humaneva.mocap import MocapTrial
-from hppf_ros.data.humaneva.pig import pig_markers
 from hppf_ros.joints import BODY_POSE_INDEX
 
 EXAMPLE_MP = dict(MP_VALUES, LShoulderOffset=0, RShoulderOffset=0)

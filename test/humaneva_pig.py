@@ -1,6 +1,6 @@
-"""Fabricate Vicon Plug-in-Gait marker sets from joint centres (humaneva.md 3.2, 7.4).
+"""Test helper: Vicon Plug-in-Gait marker sets from joint centres (humaneva.md 3.2, 7.4).
 
-Synthetic HumanEva sequences need mocap files the real reader cannot tell from Vicon
+Reader tests need mocap files the real reader cannot tell from Vicon
 output: every PiG bone as four points ``XXXO, XXXP, XXXA, XXXL`` (origin, origin + s*z
 proximal, + s*x anterior, + s*y left; s = segment length for femur, tibia, humerus and
 radius so that ``LFEP`` is the hip, 100 mm otherwise) and the raw physical markers the
