@@ -93,6 +93,35 @@ class MotionConfig:
 
 
 @dataclasses.dataclass
+class FilterConfig:
+    """The filters' schedule and estimate (see ``hppf_ros.filters``).
+
+    ``survival``: fraction of particles (best by weight) allowed to survive a resampling,
+    the paper's 80 %. ``nudge_scale``: the last partition of levels 2 and 3 also diffuses the
+    level-1 parameters by this fraction of their motion diffusion. ``global_weight``:
+    ``"global"`` weighs the global evaluation by pi(p) G(p) only (the paper),
+    ``"global_parts"`` also by the partition likelihoods each particle carries from its
+    levels (no extra evaluations). ``estimate_radius_m``: particles whose mean joint
+    distance to the mode is at most this are averaged into the estimate. APF: ``apf_layers``
+    annealing layers, each layer's exponent chosen by bisection in ``[0, apf_beta_max]`` so
+    that the effective sample size is ``apf_survival_target`` of the particles, diffusion
+    multiplied by ``apf_diffusion_decay`` per layer. Track loss: confidence below
+    ``lost_confidence`` for ``lost_frames`` consecutive frames.
+    """
+
+    survival: float = 0.8
+    nudge_scale: float = 0.25
+    global_weight: str = "global_parts"
+    estimate_radius_m: float = 0.05
+    apf_layers: int = 5
+    apf_survival_target: float = 0.5
+    apf_beta_max: float = 64.0
+    apf_diffusion_decay: float = 0.5
+    lost_confidence: float = 0.2
+    lost_frames: int = 5
+
+
+@dataclasses.dataclass
 class TrackerConfig:
     """Root of the configuration tree."""
 
@@ -102,6 +131,7 @@ class TrackerConfig:
     model: ModelConfig = dataclasses.field(default_factory=ModelConfig)
     observe: ObserveConfig = dataclasses.field(default_factory=ObserveConfig)
     motion: MotionConfig = dataclasses.field(default_factory=MotionConfig)
+    filter: FilterConfig = dataclasses.field(default_factory=FilterConfig)
 
 
 def _field_types(cls: type) -> dict[str, Any]:
