@@ -197,15 +197,18 @@ def canonical_params(params: np.ndarray) -> np.ndarray:
         wrapped = _wrap_near(p[:, i], LOW[i], HIGH[i])
         p[:, i] = np.where(d[:, i] > 0, wrapped, p[:, i])
 
-    def choose(cols: list[int], candidate: np.ndarray) -> None:
-        cand = p.copy()
-        cand[:, cols] = candidate
-        for i in cols:
-            cand[:, i] = _wrap_near(cand[:, i], LOW[i], HIGH[i])
-        now = distance_outside(p)[:, cols].sum(-1)
-        alt = distance_outside(cand)[:, cols].sum(-1)
-        better = alt < now
-        p[better] = cand[better]
+    def choose(cols: list[int], *candidates: np.ndarray) -> None:
+        """Replace ``p[:, cols]`` by the least out-of-range candidate (ties: keep ``p``)."""
+        options = [p[:, cols]]
+        for cand in candidates:
+            cand = cand.copy()
+            for n, i in enumerate(cols):
+                cand[:, n] = _wrap_near(cand[:, n], LOW[i], HIGH[i])
+            options.append(cand)
+        stack = np.stack(options)                                     # (K, N, len(cols))
+        outside = (np.maximum(LOW[cols] - stack, 0) + np.maximum(stack - HIGH[cols], 0))
+        best = np.argmin(outside.sum(-1), axis=0)                     # first minimum
+        p[:, cols] = stack[best, np.arange(len(p))]
 
     ti, ai = PARAM_INDEX["spine_tilt"], PARAM_INDEX["spine_azimuth"]
     choose([ti, ai], np.stack([-p[:, ti], p[:, ai] + np.pi], axis=-1))
@@ -213,10 +216,9 @@ def canonical_params(params: np.ndarray) -> np.ndarray:
         for names in (("shoulder_flexion", "shoulder_abduction", "shoulder_twist",
                        "elbow_flexion"),
                       ("hip_flexion", "hip_abduction", "hip_twist", "knee_flexion")):
-            f, a, t, h = (PARAM_INDEX[f"{side}_{n}"] for n in names)
-            choose([t, h], np.stack([p[:, t] + np.pi, -p[:, h]], axis=-1))
-            choose([f, a, t], np.stack([p[:, f] + np.pi, np.pi - p[:, a], p[:, t] + np.pi],
-                                       axis=-1))
-            choose([f, a, t, h], np.stack([p[:, f] + np.pi, np.pi - p[:, a], p[:, t],
-                                           -p[:, h]], axis=-1))
+            f, a, t, h = (p[:, PARAM_INDEX[f"{side}_{n}"]] for n in names)
+            choose([PARAM_INDEX[f"{side}_{n}"] for n in names],
+                   np.stack([f, a, t + np.pi, -h], axis=-1),
+                   np.stack([f + np.pi, np.pi - a, t + np.pi, h], axis=-1),
+                   np.stack([f + np.pi, np.pi - a, t, -h], axis=-1))
     return p.reshape(lead + (p.shape[1],))

@@ -1,0 +1,79 @@
+"""``hppf fit-mocap``: fit a mocap clip into the 24-parameter body model.
+
+Example: ``hppf fit-mocap --clip cmu_07_01_walk --rate 20 --out fit.npz`` fits the body
+shape once and every sixth 120 Hz sample, prints the per-joint fit error (mm) and writes
+the :class:`~hppf_ros.model.fit.FittedSequence` (shape, parameters, errors, sample
+indices, fps) that trains the motion model and initialises tracking.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from hppf_ros.model.fit import FittedSequence
+
+
+def fit_clip(clip: str | Path, rate_hz: float | None = 20.0) -> FittedSequence:
+    """Fit a clip (shipped name or npz path) at ``rate_hz`` (None: every sample)."""
+    from hppf_ros.data.clips import load_clip
+    from hppf_ros.model.fit import fit_sequence
+
+    c = load_clip(clip)
+    joints = c.joints15
+    idx = None if rate_hz is None else c.resampled_indices(rate_hz)
+    return fit_sequence(joints, c.fps, sample_indices=idx, name=c.name)
+
+
+def error_table(fitted: FittedSequence) -> str:
+    """Per-joint mean and maximum fit error in mm, and the overall mean, as text."""
+    per_joint = 1000 * fitted.errors
+    lines = [f"{fitted.name}: {fitted.n_frames} frames at {fitted.fps:g} fps",
+             f"{'joint':<16}{'mean mm':>10}{'max mm':>10}"]
+    for k, (name, mean) in enumerate(fitted.joint_errors_mm().items()):
+        lines.append(f"{name:<16}{mean:>10.1f}{per_joint[:, k].max():>10.1f}")
+    lines.append(f"{'mean':<16}{fitted.mean_error_mm:>10.1f}{per_joint.max():>10.1f}")
+    return "\n".join(lines)
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``fit-mocap`` subcommand."""
+    p = subparsers.add_parser(
+        "fit-mocap", help="fit a mocap clip into the body model, print the fit error",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--clip", required=True,
+                   help="shipped clip name (cmu_07_01_walk, 07_01) or a clip npz path")
+    p.add_argument("--rate", type=float, default=20.0,
+                   help="fitting rate in Hz (default 20; 0 = every mocap sample)")
+    p.add_argument("--out", default=None, help="write the fitted sequence to this npz")
+    p.add_argument("--json", default=None, help="write the error table as JSON here")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Fit, print the table, save; exit code 1 with a message on a bad clip or rate."""
+    from hppf_ros.data.clips import ClipError
+    from hppf_ros.model.fit import FitError
+
+    if args.rate < 0:
+        print(f"fit-mocap: --rate must be >= 0 Hz, got {args.rate}", file=sys.stderr)
+        return 1
+    try:
+        fitted = fit_clip(args.clip, args.rate or None)
+    except (ClipError, FitError) as exc:
+        print(f"fit-mocap: {exc}", file=sys.stderr)
+        return 1
+    print(error_table(fitted))
+    if args.out:
+        fitted.save(args.out)
+        print(f"wrote {args.out}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({
+            "clip": fitted.name, "fps": fitted.fps, "frames": fitted.n_frames,
+            "mean_error_mm": fitted.mean_error_mm,
+            "joint_error_mm": fitted.joint_errors_mm(),
+        }, indent=2) + "\n")
+    return 0
