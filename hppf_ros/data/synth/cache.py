@@ -47,21 +47,20 @@ def cache_key(clip: str, seed: int, params: object) -> str:
     return h.hexdigest()[:16]
 
 
-def default_sequence(cache_dir: str | Path | None = None) -> Path:
-    """Dataset root of the default sequence (contains ``S2/``), rendering it if needed."""
-    from hppf_ros.data.synth.writer import SynthParams, write_sequence
+def cached_sequence(clip: str, params: object, seed: int,
+                    cache_dir: str | Path | None = None) -> Path:
+    """Dataset root of a sequence (contains ``<subject>/``), rendering it if not cached."""
+    from hppf_ros.data.synth.writer import write_sequence
 
-    params = SynthParams()
     base = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    final = base / f"synth-{DEFAULT_CLIP}-{cache_key(DEFAULT_CLIP, DEFAULT_SEED, params)}"
+    final = base / f"synth-{Path(clip).stem}-{cache_key(clip, seed, params)}"
     if (final / params.subject).is_dir():
         return final
     base.mkdir(parents=True, exist_ok=True)
     tmp = base / f".{final.name}.partial-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
     try:
-        write_sequence(load_clip(DEFAULT_CLIP), tmp, params,
-                       np.random.default_rng(DEFAULT_SEED))
+        write_sequence(load_clip(clip), tmp, params, np.random.default_rng(seed))
         try:
             tmp.rename(final)
         except OSError:
@@ -70,3 +69,10 @@ def default_sequence(cache_dir: str | Path | None = None) -> Path:
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return final
+
+
+def default_sequence(cache_dir: str | Path | None = None) -> Path:
+    """Dataset root of the default sequence (``S2/``: cmu_07_01_walk, 4 cameras, 2.6 s)."""
+    from hppf_ros.data.synth.writer import SynthParams
+
+    return cached_sequence(DEFAULT_CLIP, SynthParams(), DEFAULT_SEED, cache_dir)

@@ -35,12 +35,12 @@ import cv2
 import numpy as np
 
 from hppf_ros import __version__
-from hppf_ros.camera import Camera, write_cal
+from hppf_ros.camera import CalData, Camera, write_cal
 from hppf_ros.data.clips import Clip
 from hppf_ros.data.humaneva.sync import OffsetFile, write_ofs
 from hppf_ros.data.humaneva.write import write_mocap_mat, write_mp
-from hppf_ros.data.synth.body import BodyShape, build_body
-from hppf_ros.data.synth.markers import synthesise_mocap
+from hppf_ros.data.synth.body import BodyGeometry, BodyShape, build_body
+from hppf_ros.data.synth.markers import MocapTrials, synthesise_mocap
 from hppf_ros.data.synth.render import CameraRays, add_sensor_noise, render_body
 from hppf_ros.data.synth.rig import RigSpec, check_visibility, fit_rig
 from hppf_ros.data.synth.scene import Scene
@@ -126,6 +126,67 @@ def _write_png(path: Path, rgb: np.ndarray, compression: int) -> None:
         raise SynthError(f"{path}: could not write PNG")
 
 
+@dataclasses.dataclass(frozen=True)
+class SynthPlan:
+    """Everything a sequence is rendered from, before any file is written."""
+
+    params: SynthParams
+    clip: Clip
+    n_frames: int
+    rows: np.ndarray            # (2n + 2,) clip sample of each mocap row
+    offset_m: np.ndarray        # (3,)
+    shape: BodyShape
+    body: BodyGeometry          # one entry per mocap row
+    mocap: MocapTrials
+    targets_m: np.ndarray       # (n, 15, 3) ground truth per video frame
+    cameras: list[Camera]       # as a reader gets them from the written .cal files
+    radius_m: float
+    scene: Scene
+    noise_rng: np.random.Generator
+
+    @property
+    def video_indices(self) -> np.ndarray:
+        """Clip sample shown in each video frame."""
+        return self.rows[0:2 * self.n_frames:2]
+
+
+def _as_written(cam: Camera) -> Camera:
+    """The camera as it reads back from its ``.cal`` file (``%f``: six decimals)."""
+    cal = CalData.from_vector([float(f"{x:f}") for x in cam.to_cal().as_vector()])
+    return Camera.from_cal(cal, cam.name, cam.width, cam.height)
+
+
+def plan_sequence(clip: Clip, params: SynthParams, rng: np.random.Generator) -> SynthPlan:
+    """Body, mocap, cameras and room of a sequence; ``rng`` drives everything random."""
+    i0, n = frame_range(clip, params.start_s, params.seconds)
+    if params.n_background < 1:
+        raise SynthError(f"n_background must be >= 1, got {params.n_background}")
+    rows = np.minimum(i0 + np.arange(2 * n + 2), clip.n_frames - 1)
+    video = rows[0:2 * n:2]
+    # centre the path horizontally in the capture area; the floor stays at z = 0
+    hips = clip.joints15[video, 0]
+    offset = np.zeros(3)
+    offset[:2] = -0.5 * (hips[:, :2].min(axis=0) + hips[:, :2].max(axis=0))
+
+    shape_rng, rig_rng, scene_rng, noise_rng = rng.spawn(4)
+    shape = BodyShape.sample(shape_rng)
+    pose = clip_pose(clip, rows, offset)
+    body = build_body(pose, shape)
+    rest = rest_pose(clip, STATIC_ROWS)
+    mocap = synthesise_mocap(pose, body, rest, build_body(rest, shape), shape, params.subject)
+    targets_m = mocap.targets_mm[0:2 * n:2] / 1000.0
+    visible = np.concatenate([pose.positions_m[0:2 * n:2].reshape(-1, 3),
+                              targets_m.reshape(-1, 3)])
+    cameras, radius = fit_rig(params.rig, visible, rig_rng)
+    cameras = [_as_written(c) for c in cameras]
+    check_visibility(cameras, visible, params.rig.margin_px / 2)
+    return SynthPlan(
+        params=params, clip=clip, n_frames=n, rows=rows, offset_m=offset, shape=shape,
+        body=body, mocap=mocap, targets_m=targets_m, cameras=cameras, radius_m=radius,
+        scene=Scene.sample(radius + ROOM_MARGIN_M, scene_rng), noise_rng=noise_rng,
+    )
+
+
 def write_sequence(clip: Clip, root: str | Path, params: SynthParams,
                    rng: np.random.Generator, force: bool = False,
                    progress: Callable[[str], None] | None = None) -> SynthResult:
@@ -141,41 +202,19 @@ def write_sequence(clip: Clip, root: str | Path, params: SynthParams,
     final = root / params.subject
     if final.exists() and not force:
         raise SynthError(f"{final} already exists (remove it, choose another --out, or force)")
-    i0, n = frame_range(clip, params.start_s, params.seconds)
-    if params.n_background < 1:
-        raise SynthError(f"n_background must be >= 1, got {params.n_background}")
-    rows = np.minimum(i0 + np.arange(2 * n + 2), clip.n_frames - 1)
-    video = rows[0:2 * n:2]
-
-    # centre the path horizontally in the capture area; the floor stays at z = 0
-    hips = clip.joints15[video, 0]
-    offset = np.zeros(3)
-    offset[:2] = -0.5 * (hips[:, :2].min(axis=0) + hips[:, :2].max(axis=0))
-
-    shape_rng, rig_rng, scene_rng, noise_rng = rng.spawn(4)
-    shape = BodyShape.sample(shape_rng)
-    pose = clip_pose(clip, rows, offset)
-    body = build_body(pose, shape)
-    rest = rest_pose(clip, STATIC_ROWS)
-    mocap = synthesise_mocap(pose, body, rest, build_body(rest, shape), shape, params.subject)
-    targets_m = mocap.targets_mm[0:2 * n:2] / 1000.0
-
-    visible = np.concatenate([pose.positions_m[0:2 * n:2].reshape(-1, 3),
-                              targets_m.reshape(-1, 3)])
-    cameras, radius = fit_rig(params.rig, visible, rig_rng)
-    scene = Scene.sample(radius + ROOM_MARGIN_M, scene_rng)
-
+    plan = plan_sequence(clip, params, rng)
+    n = plan.n_frames
     root.mkdir(parents=True, exist_ok=True)
     tmp = root / f".{params.subject}.partial-{os.getpid()}"
     if tmp.exists():
         shutil.rmtree(tmp)
     try:
-        cameras = _write_files(tmp, params, cameras, mocap)
-        check_visibility(cameras, visible, params.rig.margin_px / 2)
+        _write_files(tmp, params, plan.cameras, plan.mocap)
         digits = max(4, len(str(max(n, params.n_background))))
-        for cam, cam_rng in zip(cameras, noise_rng.spawn(len(cameras)), strict=True):
+        cams = plan.cameras
+        for cam, cam_rng in zip(cams, plan.noise_rng.spawn(len(cams)), strict=True):
             view = CameraRays.of(cam)
-            background, depth = scene.render(view)
+            background, depth = plan.scene.render(view)
             bg_dir = tmp / "Background" / f"Background_1_({cam.name})"
             bg_dir.mkdir(parents=True)
             for b in range(params.n_background):
@@ -185,7 +224,8 @@ def write_sequence(clip: Clip, root: str | Path, params: SynthParams,
             img_dir = tmp / "Image_Data" / _sequence_dirname(params, cam.name)
             img_dir.mkdir(parents=True)
             for f in range(n):
-                image, _ = render_body(view, body, shape.palette, 2 * f, background, depth)
+                image, _ = render_body(view, plan.body, plan.shape.palette, 2 * f,
+                                       background, depth)
                 _write_png(img_dir / f"{params.image_prefix}{f + 1:0{digits}d}.png",
                            add_sensor_noise(image, params.noise_sigma, cam_rng),
                            params.png_compression)
@@ -201,31 +241,29 @@ def write_sequence(clip: Clip, root: str | Path, params: SynthParams,
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    elapsed = time.perf_counter() - t_start
     result = SynthResult(
-        root=root, subject_dir=final, cameras=cameras, radius_m=radius, offset_m=offset,
-        clip_indices=video, targets_m=targets_m, n_frames=n, render_seconds=elapsed,
+        root=root, subject_dir=final, cameras=plan.cameras, radius_m=plan.radius_m,
+        offset_m=plan.offset_m, clip_indices=plan.video_indices, targets_m=plan.targets_m,
+        n_frames=n, render_seconds=time.perf_counter() - t_start,
     )
-    _write_manifest(root, clip, params, result, mocap.p11_mm)
+    _write_manifest(root, clip, params, result, plan.mocap.p11_mm)
     return result
 
 
-def _write_files(base: Path, params: SynthParams, cameras: list[Camera], mocap) -> list[Camera]:
-    """Calibration, sync and mocap files; returns the cameras as read back from the .cal.
+def _write_files(base: Path, params: SynthParams, cameras: list[Camera],
+                 mocap: MocapTrials) -> None:
+    """Calibration, sync and mocap files.
 
-    The ``.cal`` format keeps 6 decimals, so the images are rendered with the cameras a
-    reader gets from the files, not the unrounded ones: pixels and files agree exactly.
+    The cameras are already rounded as ``.cal`` keeps them (``_as_written``), so the images
+    are rendered with exactly the cameras a reader gets from the files.
     """
     cal_dir = base / "Calibration_Data"
     sync_dir = base / "Sync_Data"
     mocap_dir = base / "Mocap_Data"
     for d in (cal_dir, sync_dir, mocap_dir):
         d.mkdir(parents=True)
-    read_back = []
     for cam in cameras:
-        path = cal_dir / f"{cam.name}.cal"
-        write_cal(path, cam.to_cal())
-        read_back.append(Camera.from_cal(path, cam.name, cam.width, cam.height))
+        write_cal(cal_dir / f"{cam.name}.cal", cam.to_cal())
         write_ofs(sync_dir / f"{_sequence_dirname(params, cam.name)}.ofs",
                   OffsetFile(im_st=1.0, mc_st=1.0, mc_sc=2.0))
     stem = f"{params.action}_{params.trial}"
@@ -234,7 +272,6 @@ def _write_files(base: Path, params: SynthParams, cameras: list[Camera], mocap) 
     write_mocap_mat(mocap_dir / "Static.mat", mocap.static_mm, mocap.labels, MOCAP_RATE_HZ)
     (mocap_dir / "Static.c3d").touch()
     write_mp(mocap_dir / f"{params.subject}.mp", mocap.mp)
-    return read_back
 
 
 def _write_manifest(root: Path, clip: Clip, params: SynthParams, result: SynthResult,
@@ -249,7 +286,6 @@ def _write_manifest(root: Path, clip: Clip, params: SynthParams, result: SynthRe
         "offset_m": result.offset_m.tolist(),
         "first_clip_sample": int(result.clip_indices[0]),
         "torso_radius_p11_mm": p11_mm,
-        "render_seconds": round(result.render_seconds, 2),
         "ground_truth": "15 joints = clip joints15 + offset, except the head: thorax origin + "
                         "316.103 mm toward the clip's Head_end (toolbox constant)",
     }
