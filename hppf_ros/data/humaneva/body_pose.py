@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from hppf_ros.data.humaneva.errors import HumanEvaError
-from hppf_ros.data.humaneva.mocap import LabelMatch, MocapTrial
+from hppf_ros.data.humaneva.mocap import LabelMatch, MocapTrial, describe_matches
 from hppf_ros.data.humaneva.mp import mp_value
 from hppf_ros.joints import BODY_POSE_NAMES, N_BODY_POSE
 
@@ -122,9 +122,14 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 
 def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product of (w, x, y, z) quaternions."""
-    aw, av = a[0], a[1:]
-    bw, bv = b[0], b[1:]
-    return np.concatenate([[aw * bw - av @ bv], aw * bv + bw * av + np.cross(av, bv)])
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array([
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + bw * ax + ay * bz - az * by,
+        aw * by + bw * ay + az * bx - ax * bz,
+        aw * bz + bw * az + ax * by - ay * bx,
+    ])
 
 
 def quat_conj(q: np.ndarray) -> np.ndarray:
@@ -200,6 +205,10 @@ def resolve_dynamic(trial: MocapTrial) -> MarkerLayout:
         c = matches[side + "FEO"].index
         if matches[side + "FEP"].index != c + 1:
             problems.append(f"{side}FEP is not the slot after {side}FEO")
+    summary = describe_matches(list(matches.values()))
+    _LOG.info("%s: marker labels matched %s (prefixes %s, other substring matches %s)",
+              trial.path, summary["counts"], summary["prefixes"],
+              {k: v for k, v in summary["non_exact"].items() if ":" not in v} or "none")
     if problems:
         _LOG.warning(
             "%s: Plug-in-Gait labels are not in the order O, P, A, L (reading the axis points "
