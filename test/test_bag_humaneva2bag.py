@@ -143,6 +143,18 @@ def test_every_message_of_a_frame_set_has_one_stamp_equal_to_bag_time(bags, stor
     assert qos["/C1/image_raw"].durability.name == "VOLATILE"
 
 
+@pytest.mark.parametrize("storage,suffix", [("mcap", ".mcap"), ("sqlite3", ".db3")])
+def test_bare_storage_file_keeps_custom_data_and_frames(tree, bags, storage, suffix):
+    _, images = tree
+    (bare,) = bags[storage].glob(f"*{suffix}")
+    with BagReader(bare) as r, BagReader(bags[storage]) as whole:
+        assert r.custom_data == whole.custom_data
+        assert r.metadata["storage_identifier"] == storage
+        sets = list(r.frame_sets(["C2"]))
+    assert [fs.frame for fs in sets] == [1, 4, 7]
+    np.testing.assert_array_equal(sets[2].views[0].image, images[("C2", 7)])
+
+
 def test_mcap_is_readable_by_the_independent_mcap_libraries(bags):
     bag = bags["mcap"]
     (mcap_file,) = bag.glob("*.mcap")

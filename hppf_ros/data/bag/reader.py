@@ -17,13 +17,16 @@ from __future__ import annotations
 import json
 import logging
 import os
+import sqlite3
 from collections.abc import Iterator, Sequence
+from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
+from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
 
@@ -85,20 +88,22 @@ class BagReader:
         self._extrinsics: dict[str, tuple[np.ndarray, np.ndarray]] | None = None
 
     def _read_metadata(self) -> dict[str, Any]:
-        """``rosbag2_bagfile_information`` of metadata.yaml; a summary for a bare file."""
-        meta_path = self.path / "metadata.yaml"
-        if meta_path.is_file():
-            try:
+        """``rosbag2_bagfile_information``: metadata.yaml, or the copy inside a bare file.
+
+        rosbag2 (and rosbags) also store the metadata in the storage file itself (MCAP
+        metadata record ``rosbag2``, sqlite3 table ``metadata``), so a lone ``.mcap`` or
+        ``.db3`` keeps its ``custom_data`` (frame numbers, joint order).
+        """
+        meta_path = self.path / "metadata.yaml" if self.path.is_dir() else self.path
+        try:
+            if self.path.is_dir():
                 doc = yaml.safe_load(meta_path.read_text(encoding="utf-8"))
                 return dict(doc["rosbag2_bagfile_information"])
-            except (yaml.YAMLError, KeyError, TypeError) as err:
-                raise BagError(f"{meta_path}: not rosbag2 metadata ({err})") from err
-        return {
-            "storage_identifier": self.path.suffix.lstrip("."),
-            "message_count": self._reader.message_count,
-            "custom_data": getattr(getattr(self._reader.storage, "metadata", None), "custom",
-                                   None),
-        }
+            text = _embedded_metadata(self.path)
+            return dict(yaml.safe_load(text)) if text else {}
+        except (yaml.YAMLError, KeyError, TypeError, ValueError, OSError,
+                sqlite3.Error) as err:
+            raise BagError(f"{meta_path}: cannot read rosbag2 metadata ({err})") from err
 
     def close(self) -> None:
         """Close the bag."""
@@ -338,6 +343,20 @@ class BagReader:
         order = self._joint_order()
         return {header_stamp_ns(msg): pose_array_to_joints(msg, topic)[order]
                 for topic, _t, msg in self.messages([tp.GROUND_TRUTH_JOINTS])}
+
+
+def _embedded_metadata(path: Path) -> str | None:
+    """The metadata YAML stored inside a bare ``.mcap`` / ``.db3`` file, if any."""
+    if path.suffix == ".mcap":
+        with path.open("rb") as f:
+            for record in make_reader(f).iter_metadata():
+                if record.name == "rosbag2":
+                    return record.metadata.get("serialized_metadata")
+        return None
+    with closing(sqlite3.connect(f"file:{path}?mode=ro", uri=True)) as db:
+        row = db.execute(
+            "SELECT metadata FROM metadata ORDER BY metadata_version DESC LIMIT 1").fetchone()
+    return None if row is None else str(row[0])
 
 
 def read_frame_sets(path: str | os.PathLike[str],
