@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
-from hppf_ros.joints import BONES, JOINT_INDEX, JOINT_NAMES, N_JOINTS
+from hppf_ros.joints import JOINT_INDEX, JOINT_NAMES, N_JOINTS
 from hppf_ros.model.kinematics import (
     canonical_params,
     forward_kinematics,
@@ -332,6 +332,3 @@ def fit_sequence(joints: np.ndarray, source_fps: float, sample_indices: np.ndarr
                           fps=float(source_fps / step), source_fps=float(source_fps),
                           name=name)
 
-
-__all__ = ["BONES", "FitError", "FittedSequence", "fit_pose", "fit_sequence", "fit_shape",
-           "inverse_kinematics"]
