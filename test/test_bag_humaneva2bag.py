@@ -280,11 +280,13 @@ def test_synthetic_sequence_ground_truth_round_trip(tmp_path):
         assert r.custom_data["ground_truth_frames"] == "3"
     assert [fs.frame for fs in sets] == [1, 3, 5]
     for fs in sets:
-        want = sequence.frame_set(fs.frame).ground_truth
+        direct = sequence.frame_set(fs.frame)
+        assert fs.stamp_ns - tp.HUMANEVA_EPOCH_NS == direct.stamp_ns  # same (F-1)/60 s
+        want = direct.ground_truth
         np.testing.assert_array_equal(fs.ground_truth, want)
         np.testing.assert_array_equal(by_stamp[fs.stamp_ns], want)
         # the joints the synthetic construction targets (head excepted), in metres
         np.testing.assert_allclose(fs.ground_truth[:14], result.targets_m[fs.frame - 1][:14],
                                    atol=1e-6)
         for v in fs.views:
-            np.testing.assert_array_equal(v.image, sequence.frame_set(fs.frame).view(v.name).image)
+            np.testing.assert_array_equal(v.image, direct.view(v.name).image)

@@ -18,6 +18,7 @@ from rosbags.interfaces import (
 )
 
 from hppf_ros.camera.extrinsics import optical_frame_id
+from hppf_ros.data.humaneva.sync import VIDEO_RATE_HZ, video_stamp_ns
 
 WORLD_FRAME = "world"
 TF_STATIC = "/tf_static"
@@ -37,7 +38,7 @@ _INFO_SUFFIX = "/camera_info"
 #: because ROS treats a zero stamp as "unset" (tf2 reads it as "latest", sim time as "no
 #: clock yet"); a round number keeps ``(stamp - base)`` readable as seconds into the take.
 HUMANEVA_EPOCH_NS = 1_000_000_000 * 1_000_000_000
-HUMANEVA_FRAME_RATE_HZ = 60
+HUMANEVA_FRAME_RATE_HZ = VIDEO_RATE_HZ
 
 
 def image_topic(camera: str) -> str:
@@ -70,9 +71,12 @@ def camera_of_frame(frame_id: str) -> str | None:
 
 def frame_stamp_ns(frame: int, epoch_ns: int = HUMANEVA_EPOCH_NS,
                    rate_hz: int = HUMANEVA_FRAME_RATE_HZ) -> int:
-    """Integer-ns stamp of synchronised frame ``frame`` (1-based): epoch + (F-1)/rate s."""
-    num = (frame - 1) * 1_000_000_000
-    return epoch_ns + (2 * num + rate_hz) // (2 * rate_hz)  # round half up, exact in ints
+    """Integer-ns stamp of synchronised frame ``frame`` (1-based): epoch + (F-1)/rate s.
+
+    The offset from the epoch is the HumanEva reader's replay stamp (``video_stamp_ns``),
+    so a bag's ``stamp - epoch`` equals ``HumanEvaSequence.frame_set(F).stamp_ns``.
+    """
+    return epoch_ns + int(video_stamp_ns(int(frame), rate_hz))
 
 
 def stamp_frame(stamp_ns: int, epoch_ns: int = HUMANEVA_EPOCH_NS,
