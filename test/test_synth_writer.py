@@ -31,8 +31,19 @@ def _read_rgb(path):
 
 
 def _digest(root):
-    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(root.rglob("*")) if p.is_file()}
+    """Hash of every file; a .mat by its variables (savemat stamps the time in the header)."""
+    out = {}
+    for p in sorted(root.rglob("*")):
+        if p.suffix == ".mat":
+            m = scipy.io.loadmat(p)
+            labels = [str(c[0]) for c in m["ParameterGroup"][0, 0]["Parameter"][0, 0]["data"][0]]
+            data = m["Markers"].tobytes() + "|".join(labels).encode()
+        elif p.is_file():
+            data = p.read_bytes()
+        else:
+            continue
+        out[str(p.relative_to(root))] = hashlib.sha256(data).hexdigest()
+    return out
 
 
 @pytest.fixture(scope="module")
