@@ -1,1 +1,41 @@
-"""Particle filters on one shared likelihood: the HPPF and the APF and SIR baselines."""
+"""Particle filters on one shared likelihood: the HPPF and the APF and SIR baselines.
+
+They share :mod:`.base` (interfaces, counters, the near-the-mode estimate) and
+:mod:`.resampling`, and differ only in their schedule of levels, layers and partitions.
+:func:`make_filter` builds one by name.
+"""
+
+from __future__ import annotations
+
+from hppf_ros.config import FilterConfig
+from hppf_ros.filters.apf import APF, anneal_beta, survival_rate
+from hppf_ros.filters.base import (
+    Evaluations,
+    FilterResult,
+    Likelihood,
+    Motion,
+    ParticleFilter,
+    estimate_near_mode,
+)
+from hppf_ros.filters.budget import ALGORITHMS, evaluations_per_frame, particles_for_budget
+from hppf_ros.filters.hppf import HPPF
+from hppf_ros.filters.sir import SIR
+from hppf_ros.model.shape import BodyShape
+
+_CLASSES: dict[str, type[ParticleFilter]] = {"hppf": HPPF, "apf": APF, "sir": SIR}
+assert tuple(_CLASSES) == ALGORITHMS
+
+
+def make_filter(algorithm: str, config: FilterConfig, likelihood: Likelihood, motion: Motion,
+                shape: BodyShape, n_particles: int) -> ParticleFilter:
+    """The filter named ``algorithm`` (``hppf``, ``apf`` or ``sir``)."""
+    try:
+        cls = _CLASSES[algorithm]
+    except KeyError:
+        raise ValueError(f"algorithm: expected one of {ALGORITHMS}, got {algorithm!r}") from None
+    return cls(config, likelihood, motion, shape, n_particles)
+
+
+__all__ = ["ALGORITHMS", "APF", "HPPF", "SIR", "Evaluations", "FilterResult", "Likelihood",
+           "Motion", "ParticleFilter", "anneal_beta", "estimate_near_mode",
+           "evaluations_per_frame", "make_filter", "particles_for_budget", "survival_rate"]

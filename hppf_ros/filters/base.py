@@ -1,0 +1,247 @@
+"""What every filter shares: the likelihood/motion interfaces, counters, the estimate, a step.
+
+The three filters (HPPF, APF, SIR) differ only in their *schedule*: which columns are moved,
+which likelihood is asked for which particles, and how often the cloud is resampled. Every
+number they compute comes from the same places: one likelihood object
+(:class:`Likelihood`, implemented by ``hppf_ros.likelihood.BodyLikelihood``), one motion
+model (``hppf_ros.motion.MotionModel``), the resamplers of
+:mod:`hppf_ros.filters.resampling`, the prior of the parameter table and the estimate of
+this module (:func:`estimate_near_mode`). That is the ``particles`` library habit: the model
+is separate from the algorithm.
+
+Weights are handled as logs (``log prior + log likelihood``) and exponentiated only after
+subtracting their maximum, because a product of 10 parts x 4 cameras of ``exp(-x / s)``
+terms easily leaves float range.
+
+Evaluation accounting (:class:`Evaluations`): ``part`` counts (particle, body part)
+likelihood values asked for, ``body`` counts whole-particle global-likelihood values. One
+HPPF frame with P particles costs ``10 P`` part and ``P`` body evaluations (every part is
+weighed once, at its level, plus the global evaluation), the same as one APF layer or one
+SIR step with P particles, so equal budgets are easy to set (:mod:`hppf_ros.filters.budget`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Protocol
+
+import numpy as np
+
+from hppf_ros.config import FilterConfig
+from hppf_ros.model.kinematics import joint_positions
+from hppf_ros.model.params import ANGLE_INDEX, N_PARAMS, check_params, log_prior
+from hppf_ros.model.shape import N_PARTS, BodyShape
+
+#: Floor of a likelihood value before its log is taken (a zero likelihood is "very unlikely",
+#: not "impossible": the filter must never end with no finite weight).
+LOG_FLOOR = -700.0
+ALL_PARTS: np.ndarray = np.arange(N_PARTS)
+ALL_PARTS.setflags(write=False)
+
+
+class Likelihood(Protocol):
+    """The batched likelihoods every filter weighs particles with (hppf.md section 5)."""
+
+    def partition(self, particles: np.ndarray, partition: str) -> np.ndarray:
+        """Partition likelihood lambda_x ``(P, 24) -> (P,)``."""
+
+    def parts(self, particles: np.ndarray, part_ids: np.ndarray) -> np.ndarray:
+        """Per-part likelihoods lambda_i ``(P, 24) -> (P, n)`` (product over cameras)."""
+
+    def global_(self, particles: np.ndarray) -> np.ndarray:
+        """Global likelihood G ``(P, 24) -> (P,)``."""
+
+
+class Motion(Protocol):
+    """The motion update (``hppf_ros.motion.MotionModel``)."""
+
+    def propagate(self, particles: np.ndarray, part: str | np.ndarray,
+                  history: np.ndarray | None, rng: np.random.Generator,
+                  diffusion_scale: float = 1.0) -> np.ndarray:
+        """Move the ``part`` columns; returns a new ``(P, 24)`` array."""
+
+
+@dataclasses.dataclass
+class Evaluations:
+    """Likelihood evaluations spent: (particle, part) values and whole-particle global values."""
+
+    part: int = 0
+    body: int = 0
+
+    def __add__(self, other: Evaluations) -> Evaluations:
+        return Evaluations(self.part + other.part, self.body + other.body)
+
+    def as_dict(self) -> dict[str, int]:
+        """``{"part": ..., "body": ...}`` for reports."""
+        return {"part": int(self.part), "body": int(self.body)}
+
+
+#: Stages timed by the filters (the tracker adds ``observation`` and ``total``).
+FILTER_STAGES: tuple[str, ...] = ("motion", "likelihood", "resampling", "estimate")
+
+
+class StageTimer:
+    """Accumulates wall time per stage, in milliseconds."""
+
+    def __init__(self) -> None:
+        self.ms: dict[str, float] = dict.fromkeys(FILTER_STAGES, 0.0)
+
+    @contextmanager
+    def __call__(self, stage: str) -> Iterator[None]:
+        """``with timer("motion"): ...`` adds the block's wall time to ``stage``."""
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.ms[stage] = self.ms.get(stage, 0.0) + (time.perf_counter() - start) * 1e3
+
+
+@dataclasses.dataclass
+class FilterResult:
+    """What one filter step produced.
+
+    ``params (24,)`` the estimate; ``best (24,)`` the mode (best particle of the final
+    weighting); ``n_close`` how many particles the estimate averaged; ``evaluations`` the
+    likelihood evaluations of this step; ``timings_ms`` per :data:`FILTER_STAGES`;
+    ``diagnostics`` filter-specific numbers (e.g. the APF's betas).
+    """
+
+    params: np.ndarray
+    best: np.ndarray
+    n_close: int
+    evaluations: Evaluations
+    timings_ms: dict[str, float]
+    diagnostics: dict[str, list[float]] = dataclasses.field(default_factory=dict)
+
+
+def safe_log(values: np.ndarray) -> np.ndarray:
+    """``log`` of likelihood values, floored at :data:`LOG_FLOOR` (zeros stay finite)."""
+    v = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(v)) or np.any(v < 0):
+        raise ValueError("likelihood values must be finite and >= 0")
+    with np.errstate(divide="ignore"):
+        return np.maximum(np.log(v), LOG_FLOOR)
+
+
+def weights_from_log(log_w: np.ndarray) -> np.ndarray:
+    """Normalised weights ``exp(log_w - max)``: the scale-free form the resamplers take."""
+    lw = np.asarray(log_w, dtype=float)
+    w = np.exp(lw - lw.max())
+    return w / w.sum()
+
+
+def wrap_pi(a: np.ndarray) -> np.ndarray:
+    """Angles wrapped into ``[-pi, pi)``."""
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def joint_distance(joints: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Mean Euclidean distance (m) of each pose's 15 joints to a reference pose, ``(P,)``."""
+    return np.linalg.norm(joints - reference[None], axis=-1).mean(axis=-1)
+
+
+def estimate_near_mode(particles: np.ndarray, weights: np.ndarray, shape: BodyShape,
+                       radius_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The mean of the particles close to the mode (hppf.md section 4), and its mask.
+
+    The mode is the particle of largest weight. "Close" is a mean joint distance (over the
+    15 HumanEva joints, forward kinematics of each particle) of at most ``radius_m`` to the
+    mode's joints: measured in joint space because two parameter vectors far apart can be
+    the same pose (a straight limb's twist) and two near ones very different (a long chain
+    of small angle changes). The close particles are averaged with their weights; angles
+    are averaged as offsets from the mode's angles wrapped into [-pi, pi), so a yaw near
+    +-pi and an unwrapped yaw of 4 pi both average correctly and stay continuous. A cloud
+    with two modes therefore gives a pose in the heavier mode, never the mean of both.
+    """
+    p = check_params(particles, "particles")
+    w = np.asarray(weights, dtype=float)
+    if p.ndim != 2 or w.shape != (p.shape[0],):
+        raise ValueError(f"estimate: expected (P, {N_PARAMS}) particles and (P,) weights, "
+                         f"got {p.shape} and {w.shape}")
+    best = int(np.argmax(w))
+    joints = joint_positions(p.astype(float), shape)
+    close = joint_distance(joints, joints[best]) <= radius_m
+    close[best] = True
+    wc = w[close]
+    wc = wc / wc.sum() if wc.sum() > 0 else np.full(wc.size, 1.0 / wc.size)
+    sub = p[close].astype(float)
+    offsets = sub - p[best]
+    offsets[:, ANGLE_INDEX] = wrap_pi(offsets[:, ANGLE_INDEX])
+    return p[best].astype(float) + wc @ offsets, close
+
+
+def resample_columns(particles: np.ndarray, source: np.ndarray, columns: np.ndarray,
+                     index: np.ndarray) -> None:
+    """``particles[:, columns] = source[index][:, columns]`` in place (one partition)."""
+    particles[:, columns] = source[np.ix_(index, columns)]
+
+
+class ParticleFilter:
+    """State and plumbing shared by the filters; subclasses implement :meth:`_step`.
+
+    The constructor only stores its parts (scikit-learn habit); :meth:`initialise` puts
+    every particle at a pose; :meth:`step` runs one frame and returns a
+    :class:`FilterResult`. ``history`` given to :meth:`step` is the tracker's previous
+    estimates ``(H, 24)``, oldest first, for the motion model.
+    """
+
+    name = "base"
+
+    def __init__(self, config: FilterConfig, likelihood: Likelihood, motion: Motion,
+                 shape: BodyShape, n_particles: int) -> None:
+        if n_particles < 2:
+            raise ValueError(f"particles: need at least 2, got {n_particles}")
+        self.config = config
+        self.likelihood = likelihood
+        self.motion = motion
+        self.shape = shape
+        self.n_particles = int(n_particles)
+        self.particles: np.ndarray | None = None
+        self.total = Evaluations()
+
+    def initialise(self, params: np.ndarray) -> None:
+        """Every particle at ``params (24,)``; the first motion update spreads them."""
+        params = check_params(params, "initial pose").astype(float)
+        if params.shape != (N_PARAMS,):
+            raise ValueError(f"initial pose: expected ({N_PARAMS},) parameters, got {params.shape}")
+        self.particles = np.repeat(params[None], self.n_particles, axis=0)
+
+    def step(self, history: np.ndarray | None, rng: np.random.Generator) -> FilterResult:
+        """One frame: the filter's schedule on the likelihood's current observations."""
+        if self.particles is None:
+            raise RuntimeError(f"{self.name}: step() before initialise()")
+        result = self._step(history, rng)
+        self.total = self.total + result.evaluations
+        return result
+
+    def _step(self, history: np.ndarray | None, rng: np.random.Generator) -> FilterResult:
+        raise NotImplementedError
+
+    # -- shared pieces -----------------------------------------------------------------
+
+    def body_log_likelihood(self, particles: np.ndarray, count: Evaluations) -> np.ndarray:
+        """Whole-body log likelihood ``(P,)``: every part's lambda_i times G (see apf.py).
+
+        The product of all ten part likelihoods is the product of all partition
+        likelihoods (each part belongs to one partition); G adds what only the whole
+        body can judge (silhouette pixels nobody explains).
+        """
+        n = particles.shape[0]
+        part_ll = safe_log(self.likelihood.parts(particles, ALL_PARTS)).sum(axis=1)
+        glob = safe_log(self.likelihood.global_(particles))
+        count.part += n * N_PARTS
+        count.body += n
+        return part_ll + glob + log_prior(particles)
+
+    def finish(self, particles: np.ndarray, log_w: np.ndarray, timer: StageTimer
+               ) -> tuple[np.ndarray, np.ndarray, int]:
+        """Estimate near the mode of a weighted cloud: ``(params, best, n_close)``."""
+        with timer("estimate"):
+            w = weights_from_log(log_w)
+            params, close = estimate_near_mode(particles, w, self.shape,
+                                               self.config.estimate_radius_m)
+            best = particles[int(np.argmax(w))].astype(float)
+        return params, best, int(close.sum())

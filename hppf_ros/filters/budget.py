@@ -1,0 +1,45 @@
+"""Likelihood budgets: what a filter spends per frame, and particles for a given spend.
+
+Comparisons between filters are fair only at an equal number of likelihood evaluations
+(the likelihood is where the time goes). Per frame with P particles (see the filters):
+
+* HPPF: every part once at its level + the global evaluation: ``10 P`` part, ``P`` body;
+* APF with L layers: the whole-body likelihood each layer: ``10 P L`` part, ``P L`` body;
+* SIR: the whole-body likelihood once: ``10 P`` part, ``P`` body.
+
+The tracker's estimate adds ``10`` part and ``1`` body evaluations (its confidences).
+"""
+
+from __future__ import annotations
+
+from hppf_ros.filters.base import Evaluations
+from hppf_ros.model.shape import N_PARTS
+
+ALGORITHMS: tuple[str, ...] = ("hppf", "apf", "sir")
+
+
+def _rounds(algorithm: str, layers: int) -> int:
+    if algorithm not in ALGORITHMS:
+        raise ValueError(f"algorithm: expected one of {ALGORITHMS}, got {algorithm!r}")
+    if layers < 1:
+        raise ValueError(f"layers: need >= 1, got {layers}")
+    return layers if algorithm == "apf" else 1
+
+
+def evaluations_per_frame(algorithm: str, particles: int, layers: int = 5) -> Evaluations:
+    """Likelihood evaluations one filter step spends (``layers`` only matters for the APF)."""
+    n = particles * _rounds(algorithm, layers)
+    return Evaluations(part=N_PARTS * n, body=n)
+
+
+def particles_for_budget(algorithm: str, budget: Evaluations | int, layers: int = 5) -> int:
+    """Most particles whose per-frame spend does not exceed ``budget`` (at least 2).
+
+    ``budget`` is an :class:`Evaluations` (both counts must fit) or a part-evaluation count.
+    E.g. the HPPF at 200 particles = 2000 part evaluations = the APF at 40 x 5 layers.
+    """
+    if isinstance(budget, int):
+        budget = Evaluations(part=budget, body=budget // N_PARTS)
+    per_particle = evaluations_per_frame(algorithm, 1, layers)
+    n = min(budget.part // per_particle.part, budget.body // per_particle.body)
+    return max(2, int(n))

@@ -1,0 +1,152 @@
+"""The Hierarchical Partitioned Particle Filter (hppf.md section 4; Husz et al. 2007, sec. 2).
+
+Per frame, for each level of the parameter table (1: torso/global, 2: arms and head, 3:
+legs), in order:
+
+1. motion update of each of the level's partitions (``MotionModel.propagate``);
+2. weights per partition x: ``pi(p_x) * lambda_x(I | p_x)``, all partitions of a level
+   weighed on the same (moved) particles, "independently and in parallel";
+3. per-partition resampling: partition x's columns are copied from the particles its own
+   weights pick (``truncated_systematic``: only the best ``survival`` = 80 % may survive),
+   independently of the other partitions, which mixes a good left arm of one particle
+   with a good right arm of another (the paper's crossover).
+
+The last partition of levels 2 and 3 (head, right leg: the last one listed in the table)
+also "contains higher level parameters, slightly tuned to the lower level body parts": it
+is weighed on a copy of the particles whose level-1 columns were diffused a little
+(``nudge_scale`` x their motion diffusion), and those columns are resampled with it. The
+project reads "higher level" as the level-1 (global) parameters for both levels: the legs
+and the head hang from the pelvis and the torso and can judge them; the legs cannot see
+the arms, so nudging the arms by the legs' weights would only add noise.
+
+Then the global evaluation weighs whole particles with ``pi(p) G(I | p)`` (optionally
+times the partition likelihoods each particle carried through its levels: with
+``filter.global_weight = "global_parts"``; the paper notes G alone "has adverse effects"
+because it rewards covering the silhouette, not fitting it), the estimate is the mean of
+the particles near the mode (:func:`~hppf_ros.filters.base.estimate_near_mode`), and the
+cloud is resampled (best 80 %) for the next frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hppf_ros.filters.base import (
+    Evaluations,
+    FilterResult,
+    ParticleFilter,
+    StageTimer,
+    resample_columns,
+    safe_log,
+)
+from hppf_ros.filters.resampling import truncated_systematic
+from hppf_ros.model.params import (
+    LEVEL_INDEX,
+    LEVEL_PARTITIONS,
+    LEVELS,
+    PARTITION_INDEX,
+    PARTITIONS,
+    log_prior,
+    partition_prior,
+)
+from hppf_ros.model.shape import PART_PARTITION
+
+#: Number of body parts in each partition (for the evaluation count).
+PARTS_IN_PARTITION: dict[str, int] = {x: PART_PARTITION.count(x) for x in set(PART_PARTITION)}
+
+GLOBAL_WEIGHTS = ("global", "global_parts")
+_PARTITION_POS: dict[str, int] = {x: i for i, x in enumerate(PARTITIONS)}
+_TORSO = _PARTITION_POS[LEVEL_PARTITIONS[LEVELS[0]][0]]
+
+
+def nudged_columns(level: int) -> np.ndarray:
+    """The higher-level columns the last partition of ``level`` also moves (see module doc)."""
+    return LEVEL_INDEX[LEVELS[0]] if level != LEVELS[0] else np.empty(0, dtype=np.intp)
+
+
+class HPPF(ParticleFilter):
+    """Hierarchical partitioned particle filter over the parameter table's levels."""
+
+    name = "hppf"
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        if self.config.global_weight not in GLOBAL_WEIGHTS:
+            raise ValueError(f"filter.global_weight: expected one of {GLOBAL_WEIGHTS}, "
+                             f"got {self.config.global_weight!r}")
+        #: Per partition, the indices its last resampling drew and the log weights it drew
+        #: them by (diagnostics; the tests check the 80 % rule on them).
+        self.last_indices: dict[str, np.ndarray] = {}
+        self.last_log_weights: dict[str, np.ndarray] = {}
+
+    def weigh_partition(self, particles: np.ndarray, partition: str,
+                        extra_columns: np.ndarray, count: Evaluations) -> tuple[np.ndarray,
+                                                                               np.ndarray]:
+        """``(log weight, log likelihood)`` of one partition: prior(columns) x lambda_x."""
+        log_lik = safe_log(self.likelihood.partition(particles, partition))
+        count.part += particles.shape[0] * PARTS_IN_PARTITION[partition]
+        log_pr = np.log(np.maximum(partition_prior(particles, partition), 1e-300))
+        if extra_columns.size:
+            log_pr = log_pr + log_prior(particles, extra_columns)
+        return log_pr + log_lik, log_lik
+
+    def run_level(self, particles: np.ndarray, level: int, history: np.ndarray | None,
+                  rng: np.random.Generator, carried: np.ndarray, count: Evaluations,
+                  timer: StageTimer) -> np.ndarray:
+        """Motion, weights and per-partition resampling of one level; returns new particles.
+
+        ``carried (P, 6)`` (updated in place) holds each particle's latest log partition
+        likelihood per partition (``PARTITIONS`` order); an entry travels with its
+        partition's columns when they are resampled, so the global evaluation can use the
+        partition likelihoods without evaluating them again.
+        """
+        parts = LEVEL_PARTITIONS[level]
+        extra = nudged_columns(level) if self.config.nudge_scale > 0 else np.empty(0, np.intp)
+        with timer("motion"):
+            moved = particles
+            for x in parts:
+                moved = self.motion.propagate(moved, x, history, rng)
+            nudged = moved
+            if extra.size:
+                nudged = self.motion.propagate(moved, extra, history, rng,
+                                               diffusion_scale=self.config.nudge_scale)
+        plan = []
+        with timer("likelihood"):
+            for i, x in enumerate(parts):
+                last = i == len(parts) - 1
+                src = nudged if last else moved
+                extra_cols = extra if last else np.empty(0, dtype=np.intp)
+                plan.append((x, src, extra_cols,
+                             *self.weigh_partition(src, x, extra_cols, count)))
+        with timer("resampling"):
+            out = moved.copy()
+            for x, src, extra_cols, log_w, log_lik in plan:
+                idx = truncated_systematic(np.exp(log_w - log_w.max()), rng,
+                                           self.config.survival)
+                self.last_indices[x] = idx
+                self.last_log_weights[x] = log_w
+                resample_columns(out, src, np.concatenate([PARTITION_INDEX[x], extra_cols]),
+                                 idx)
+                if extra_cols.size:
+                    carried[:, _TORSO] = carried[idx, _TORSO]
+                carried[:, _PARTITION_POS[x]] = log_lik[idx]
+        return out
+
+    def _step(self, history: np.ndarray | None, rng: np.random.Generator) -> FilterResult:
+        timer = StageTimer()
+        count = Evaluations()
+        particles = self.particles
+        carried = np.zeros((particles.shape[0], len(PARTITIONS)))
+        for level in LEVELS:
+            particles = self.run_level(particles, level, history, rng, carried, count, timer)
+        with timer("likelihood"):
+            log_w = safe_log(self.likelihood.global_(particles)) + log_prior(particles)
+            count.body += particles.shape[0]
+            if self.config.global_weight == "global_parts":
+                log_w = log_w + carried.sum(axis=1)
+        params, best, n_close = self.finish(particles, log_w, timer)
+        with timer("resampling"):
+            idx = truncated_systematic(np.exp(log_w - log_w.max()), rng, self.config.survival)
+            self.particles = particles[idx]
+        return FilterResult(params=params, best=best, n_close=n_close, evaluations=count,
+                            timings_ms=timer.ms)

@@ -1,0 +1,34 @@
+"""The plain SIR particle filter baseline: move, weigh, resample (Gordon et al. 1993).
+
+One step per frame: the whole particle is moved by the tracker's motion model (``"all"``:
+the torso diffused, the 18 joint angles by the whole-body BFV's action primitives or
+diffusion), weighed with the whole-body likelihood the APF uses (``pi(p) prod_i lambda_i
+G``, see :mod:`hppf_ros.filters.apf`) and resampled systematically. The estimate is the
+same near-the-mode mean as the other filters'. Cost: 10 P part and P body evaluations.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hppf_ros.filters.base import Evaluations, FilterResult, ParticleFilter, StageTimer
+from hppf_ros.filters.resampling import systematic
+
+
+class SIR(ParticleFilter):
+    """Sampling importance resampling on the whole-body likelihood."""
+
+    name = "sir"
+
+    def _step(self, history: np.ndarray | None, rng: np.random.Generator) -> FilterResult:
+        timer = StageTimer()
+        count = Evaluations()
+        with timer("motion"):
+            particles = self.motion.propagate(self.particles, "all", history, rng)
+        with timer("likelihood"):
+            log_w = self.body_log_likelihood(particles, count)
+        params, best, n_close = self.finish(particles, log_w, timer)
+        with timer("resampling"):
+            self.particles = particles[systematic(np.exp(log_w - log_w.max()), rng)]
+        return FilterResult(params=params, best=best, n_close=n_close, evaluations=count,
+                            timings_ms=timer.ms)

@@ -1,0 +1,58 @@
+"""A joint-space likelihood with a known answer, for testing the filters' schedules.
+
+The image likelihood (``hppf_ros.likelihood``) decides *how well* a pose fits images; what
+these tests check is what the filters *do* with weights: which particles survive a
+resampling, that partitions resample independently, that the annealing exponent hits its
+survival target, that counts add up. Those need weights the test controls exactly, so
+here each part's likelihood is ``exp(-d_i^2 / (2 s^2))`` with ``d_i`` the mean distance of
+the part's joints to a target pose; the tracker tests run the real image likelihood.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hppf_ros.joints import JOINT_INDEX
+from hppf_ros.model.kinematics import joint_positions
+from hppf_ros.model.shape import PART_NAMES, PART_PARTITION, BodyShape
+
+# The joints each part's frustum spans.
+_PART_JOINTS = {
+    "torso": ("pelvis", "thorax"), "head": ("thorax", "head"),
+    "left_upper_arm": ("left_shoulder", "left_elbow"),
+    "left_lower_arm": ("left_elbow", "left_wrist"),
+    "right_upper_arm": ("right_shoulder", "right_elbow"),
+    "right_lower_arm": ("right_elbow", "right_wrist"),
+    "left_thigh": ("left_hip", "left_knee"), "left_shin": ("left_knee", "left_ankle"),
+    "right_thigh": ("right_hip", "right_knee"), "right_shin": ("right_knee", "right_ankle"),
+}
+PART_JOINTS = [[JOINT_INDEX[j] for j in _PART_JOINTS[p]] for p in PART_NAMES]
+
+
+class JointLikelihood:
+    """Per-part Gaussian likelihood of joint distance to ``target`` (24,), sigma ``s`` m."""
+
+    def __init__(self, shape: BodyShape, target: np.ndarray, s: float = 0.05) -> None:
+        self.shape = shape
+        self.target_joints = joint_positions(np.asarray(target, float)[None], shape)[0]
+        self.s = s
+        self.calls = {"parts": 0, "global": 0}
+
+    def _part_distances(self, particles: np.ndarray) -> np.ndarray:
+        j = joint_positions(np.asarray(particles, float), self.shape)
+        d = np.linalg.norm(j - self.target_joints[None], axis=-1)          # (P, 15)
+        return np.stack([d[:, idx].mean(axis=1) for idx in PART_JOINTS], axis=1)
+
+    def parts(self, particles: np.ndarray, part_ids: np.ndarray) -> np.ndarray:
+        self.calls["parts"] += len(particles) * len(part_ids)
+        d = self._part_distances(particles)[:, np.asarray(part_ids)]
+        return np.exp(-0.5 * (d / self.s) ** 2)
+
+    def partition(self, particles: np.ndarray, partition: str) -> np.ndarray:
+        ids = [i for i, x in enumerate(PART_PARTITION) if x == partition]
+        return self.parts(particles, np.array(ids)).prod(axis=1)
+
+    def global_(self, particles: np.ndarray) -> np.ndarray:
+        self.calls["global"] += len(particles)
+        d = self._part_distances(particles).mean(axis=1)
+        return np.exp(-0.5 * (d / (2 * self.s)) ** 2)
