@@ -122,6 +122,32 @@ class FilterConfig:
 
 
 @dataclasses.dataclass
+class LikelihoodConfig:
+    """Part, partition and global likelihoods (see ``hppf_ros.likelihood``).
+
+    ``sharpness``: s in ``lambda = exp(-(1 - M) R / s)`` per part and camera.
+    ``silhouette`` / ``edges`` / ``colour``: which cues enter M and R (equal weights).
+    ``contour_tolerance``: a surface-ring point counts for the edge cue with weight
+    ``1 - |normal . ray| / contour_tolerance`` (0 beyond). ``global_scale``: the 0.25 of
+    ``G = exp(-(miss / on) / global_scale)``; ``bbox_growth``: the model's bounding box is
+    grown by this fraction of its size each way. ``global_samples_along`` /
+    ``global_samples_across``: the per-part sample grid of the global term's area
+    integrals. ``dtype``: ``float32`` (fast) or ``float64`` for the geometry and maps.
+    """
+
+    sharpness: float = 0.2
+    silhouette: bool = True
+    edges: bool = True
+    colour: bool = True
+    contour_tolerance: float = 0.5
+    global_scale: float = 0.25
+    bbox_growth: float = 0.25
+    global_samples_along: int = 8
+    global_samples_across: int = 4
+    dtype: str = "float32"
+
+
+@dataclasses.dataclass
 class TrackerConfig:
     """Root of the configuration tree."""
 
@@ -132,6 +158,7 @@ class TrackerConfig:
     observe: ObserveConfig = dataclasses.field(default_factory=ObserveConfig)
     motion: MotionConfig = dataclasses.field(default_factory=MotionConfig)
     filter: FilterConfig = dataclasses.field(default_factory=FilterConfig)
+    likelihood: LikelihoodConfig = dataclasses.field(default_factory=LikelihoodConfig)
 
 
 def _field_types(cls: type) -> dict[str, Any]:
