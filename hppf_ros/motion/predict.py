@@ -1,0 +1,64 @@
+"""Batched AP matching and next-BFV draws for one BFV kind (hppf.md section 3, prediction).
+
+Pure functions of a :class:`~hppf_ros.motion.stats.KindModel` and arrays, batched over
+particles; the only loops are over nothing (clusters are a broadcast axis). Inputs are
+validated once by :class:`~hppf_ros.motion.apm.ActionPrimitiveModel`, not here.
+
+Similarity follows the paper's equation (2) literally: ``sim_c = exp(-d^T S_c^-1 d)`` with
+``d = M_c - PCA(ap)``, no factor 1/2 and no normalising determinant, so ``sim_c = 1``
+exactly when the AP's projection equals the cluster mean and the best cluster is the one at
+the smallest Mahalanobis distance.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hppf_ros.motion.stats import KindModel
+
+
+def ap_heads(kind: KindModel, history: np.ndarray, current: np.ndarray) -> np.ndarray:
+    """The flattened first-D part of each particle's current AP, ``(P, D*k)``.
+
+    ``history`` ``(H, 24)`` (shared tracker estimates) or ``(P, H, 24)``, ``H >= D - 1``,
+    oldest first; its last ``D - 1`` rows are used. ``current (P, 24)`` the particles.
+    """
+    d = kind.length
+    cols = kind.columns
+    p = current.shape[0]
+    now = current[:, None, cols].astype(float)                     # (P, 1, k)
+    if d == 1:
+        return now.reshape(p, -1)
+    past = history[..., history.shape[-2] - (d - 1):, :][..., cols].astype(float)
+    past = np.broadcast_to(past, (p, d - 1, len(cols)))
+    return np.concatenate([past, now], axis=1).reshape(p, -1)
+
+
+def mahalanobis(kind: KindModel, heads: np.ndarray) -> np.ndarray:
+    """Squared Mahalanobis distances ``d^T S_c^-1 d`` of AP heads to every cluster, ``(P, C)``."""
+    z = (heads - kind.pca_mean) @ kind.pca_components.T           # (P, q)
+    diff = kind.mean[None, :, :] - z[:, None, :]                    # (P, C, q)
+    white = np.einsum("cij,pcj->pci", kind.precision_chol, diff)
+    return np.einsum("pci,pci->pc", white, white)
+
+
+def match(kind: KindModel, history: np.ndarray,
+          current: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Best cluster ids ``(P,)`` and their similarities ``exp(-d^T S^-1 d)`` ``(P,)``."""
+    dist = mahalanobis(kind, ap_heads(kind, history, current))
+    ids = np.argmin(dist, axis=1)
+    return ids, np.exp(-dist[np.arange(len(ids)), ids])
+
+
+def draw(kind: KindModel, ids: np.ndarray, current_bfv: np.ndarray, noise: np.ndarray,
+         use_difference: np.ndarray, heating: float) -> np.ndarray:
+    """Next BFVs ``(P, k)`` for matched clusters, given standard normal ``noise (P, k)``.
+
+    Per particle, the paper's equation (6) (``use_difference`` False):
+    ``mean_NBFV + H L_NBFV e``, or equation (7) (True): ``p + mean_diff + H L_diff e``,
+    with ``p = current_bfv`` the particle's own BFV and ``H = heating``.
+    """
+    use = np.asarray(use_difference, dtype=bool)[:, None]
+    chol = np.where(use[:, :, None], kind.diff_chol[ids], kind.nbfv_chol[ids])
+    base = np.where(use, current_bfv + kind.diff_mean[ids], kind.nbfv_mean[ids])
+    return base + heating * np.einsum("pij,pj->pi", chol, noise)

@@ -1,0 +1,194 @@
+"""The switching motion update the filters call, level by level (hppf.md sections 3 and 4).
+
+Per particle and step, with ``switching_probability`` (the paper: "equal probabilities"),
+a partition's parameters are predicted by the action primitive model, otherwise they are
+diffused, ``p' = p + B e`` with ``B`` diagonal (:func:`diffusion_sigma`). The switch keeps
+movement the training data never showed possible.
+
+Which BFV moves which partition (the paper lists the 14 BFVs and says they update the
+partitions of the levels, but not which where; this is the project reading):
+
+* ``torso`` (level 1: root position, yaw, spine tilt and azimuth): diffusion only; the
+  paper's BFVs are joint angles and none covers these parameters;
+* ``head``: the head BFV;
+* each arm / leg partition: per particle, either its limb BFV (4 angles, one model) or,
+  with ``segment_probability``, its two segment BFVs (upper: flexion + abduction, lower:
+  twist + hinge, each its own model). The segment models see only 2 angles, so they
+  generalise to limb coordinations the limb model never saw (a normal arm swing with an
+  unusual elbow), while the limb model keeps the coordination it did see;
+* ``"all"`` (a whole-particle update, e.g. the SIR and APF baselines that move every
+  parameter at once): torso by diffusion, the 18 joint angles by the whole-body BFV;
+* a BFV name: that BFV's columns, by that BFV's model;
+* an array of column indices: diffusion only (the filters' slight nudge of higher-level
+  parameters at a lower level, usually with a small ``diffusion_scale``).
+
+NBFV or difference draw: the paper gives both the NBFV form (6) and the difference form
+(7) and switches "between (8) and the AP based models defined in (6) and (7)" without a
+rule for choosing between (6) and (7). The project draws (7) with
+``difference_probability`` (default 0.5) and (6) otherwise, per particle: (6) pulls a
+particle back to the trained pose of its cluster (recovers a drifting limb but ignores
+a subject's own offsets), (7) keeps the particle's pose and adds the cluster's typical step
+(follows the subject but lets errors persist); an even mix keeps both behaviours.
+
+Without a model, or while the tracker has fewer than ``D - 1`` previous estimates (the
+first frames), every update is plain diffusion.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from hppf_ros.config import MotionConfig
+from hppf_ros.model.params import (
+    BFVS,
+    JOINT_ANGLE_INDEX,
+    N_PARAMS,
+    PARAMS,
+    PARTITION_INDEX,
+    PARTITIONS,
+    check_params,
+)
+from hppf_ros.motion.apm import ActionPrimitiveModel, APMError, load_default
+from hppf_ros.motion.bfv import bfv_columns
+
+#: Alternative BFV sets (each covering the same columns) per partition with an AP model.
+_LIMB_SEGMENTS: dict[str, tuple[str, str]] = {
+    "left_arm": ("left_upper_arm", "left_lower_arm"),
+    "right_arm": ("right_upper_arm", "right_lower_arm"),
+    "left_leg": ("left_thigh", "left_shin"),
+    "right_leg": ("right_thigh", "right_shin"),
+}
+ALL = "all"
+
+
+def diffusion_sigma(config: MotionConfig) -> np.ndarray:
+    """Per-parameter diffusion standard deviations ``B`` ``(24,)`` (m or rad per frame).
+
+    Kinds are read from the parameter table: metres -> position, ``body_yaw`` -> yaw, the
+    other torso parameters -> spine, then head, arm and leg partitions.
+    """
+    by_partition = {"head": config.diffusion_head_rad,
+                    "left_arm": config.diffusion_arm_rad, "right_arm": config.diffusion_arm_rad,
+                    "left_leg": config.diffusion_leg_rad, "right_leg": config.diffusion_leg_rad}
+    sigma = []
+    for p in PARAMS:
+        if p.unit == "m":
+            sigma.append(config.diffusion_position_m)
+        elif p.name == "body_yaw":
+            sigma.append(config.diffusion_yaw_rad)
+        elif p.partition == "torso":
+            sigma.append(config.diffusion_spine_rad)
+        else:
+            sigma.append(by_partition[p.partition])
+    out = np.array(sigma, dtype=float)
+    if np.any(out < 0) or not np.all(np.isfinite(out)):
+        raise ValueError(f"motion.diffusion_*: standard deviations must be >= 0, got {out}")
+    return out
+
+
+def _plan(part: str | np.ndarray) -> tuple[np.ndarray, np.ndarray, list[tuple[str, ...]]]:
+    """(columns to update, columns an AP model may move, alternative BFV sets)."""
+    if isinstance(part, str):
+        if part == ALL:
+            return np.arange(N_PARAMS), JOINT_ANGLE_INDEX, [("whole_body",)]
+        if part in _LIMB_SEGMENTS:
+            return PARTITION_INDEX[part], PARTITION_INDEX[part], [(part,), _LIMB_SEGMENTS[part]]
+        if part == "head":
+            return PARTITION_INDEX[part], PARTITION_INDEX[part], [("head",)]
+        if part in PARTITION_INDEX:                       # torso: no BFV covers it
+            return PARTITION_INDEX[part], np.empty(0, dtype=np.intp), []
+        if part in BFVS:
+            cols = bfv_columns(part)
+            return cols, cols, [(part,)]
+        raise KeyError(f"unknown part {part!r}: expected a partition {PARTITIONS}, a BFV "
+                       f"{BFVS}, {ALL!r} or an array of column indices")
+    cols = np.asarray(part)
+    if cols.ndim != 1 or not np.issubdtype(cols.dtype, np.integer) or cols.size == 0 \
+            or cols.min() < 0 or cols.max() >= N_PARAMS:
+        raise KeyError(f"columns: expected a non-empty 1-D array of indices in 0..{N_PARAMS - 1},"
+                       f" got {part!r}")
+    return cols, np.empty(0, dtype=np.intp), []
+
+
+class MotionModel:
+    """Switching motion update: APM prediction or Gaussian diffusion, per particle.
+
+    ``apm`` None gives plain diffusion everywhere. The model's D must equal
+    ``config.length``.
+    """
+
+    def __init__(self, apm: ActionPrimitiveModel | None,
+                 config: MotionConfig | None = None) -> None:
+        self.config = MotionConfig() if config is None else config
+        if apm is not None:
+            apm._fitted()
+            if apm.length != self.config.length:
+                raise APMError(f"motion.length={self.config.length} but the action primitive "
+                               f"model has D={apm.length}; train one with "
+                               f"`hppf train-apm -D {self.config.length}`")
+        for key in ("switching_probability", "difference_probability", "segment_probability"):
+            value = getattr(self.config, key)
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"motion.{key}: expected a probability in [0, 1], got {value}")
+        self.apm = apm
+        self.sigma = diffusion_sigma(self.config)
+
+    @classmethod
+    def from_config(cls, config: MotionConfig) -> MotionModel:
+        """Load the model named by ``config.apm_path`` ('' = shipped; none if not use_apm)."""
+        if not config.use_apm:
+            return cls(None, config)
+        apm = (load_default() if config.apm_path == ""
+               else ActionPrimitiveModel.load(Path(config.apm_path).expanduser()))
+        return cls(apm, config)
+
+    def _history_ready(self, history: np.ndarray | None) -> bool:
+        if self.apm is None or history is None:
+            return False
+        return np.shape(history)[-2] >= self.apm.length - 1 if np.ndim(history) >= 2 else False
+
+    def propagate(self, particles: np.ndarray, part: str | np.ndarray,
+                  history: np.ndarray | None, rng: np.random.Generator,
+                  diffusion_scale: float = 1.0) -> np.ndarray:
+        """Move the ``part`` columns of ``particles (P, 24)``; returns a new array.
+
+        ``part``: see the module docstring. ``history``: the tracker's estimates of the
+        previous frames ``(H, 24)``, oldest first (the last ``D - 1`` are used), or None.
+        ``diffusion_scale`` multiplies ``B``. Other columns are returned unchanged; the
+        dtype (float32 or float64) is kept. Draws, in order: ``rng.random(P)`` (switch),
+        ``rng.standard_normal((P, n_cols))`` (diffusion), ``rng.random(P)`` (which BFV
+        set, when there are alternatives), then the APM draws per BFV.
+        """
+        parts = check_params(particles, "particles")
+        if parts.ndim != 2:
+            raise ValueError(f"particles: expected (P, {N_PARAMS}), got {parts.shape}")
+        cols, ap_cols, options = _plan(part)
+        n = parts.shape[0]
+        out = parts.copy()
+        use_ap = rng.random(n) < self.config.switching_probability
+        if not options or not self._history_ready(history):
+            use_ap[:] = False
+        noise = rng.standard_normal((n, len(cols)))
+        step = diffusion_scale * self.sigma[cols] * noise
+        diffuse = ~use_ap[:, None] | ~np.isin(cols, ap_cols)[None, :]
+        out[:, cols] = parts[:, cols] + np.where(diffuse, step, 0.0).astype(parts.dtype)
+        if len(options) > 1:
+            choice = np.where(rng.random(n) < self.config.segment_probability, 1, 0)
+        else:
+            choice = np.zeros(n, dtype=int)
+        if not use_ap.any():
+            return out
+        hist = np.asarray(history)
+        for i, bfv_set in enumerate(options):
+            rows = np.flatnonzero(use_ap & (choice == i))
+            if rows.size == 0:
+                continue
+            sub_hist = hist[rows] if hist.ndim == 3 else hist
+            for name in bfv_set:
+                kind_cols = self.apm.kind(name).columns
+                out[np.ix_(rows, kind_cols)] = self.apm.predict(
+                    name, sub_hist, parts[rows], rng, heating=self.config.heating,
+                    mode="mix", difference_probability=self.config.difference_probability)
+        return out
