@@ -1,0 +1,157 @@
+"""Switching motion update: diffusion vs APM prediction, per partition, batched."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from hppf_ros.config import MotionConfig
+from hppf_ros.data.clips import load_clip
+from hppf_ros.model.fit import fit_sequence
+from hppf_ros.model.params import BFV_INDEX, JOINT_ANGLE_INDEX, N_PARAMS, PARTITION_INDEX
+from hppf_ros.motion import ActionPrimitiveModel, APMError, MotionModel, diffusion_sigma
+
+D = 3
+
+
+@pytest.fixture(scope="module")
+def walk():
+    clip = load_clip("07_01")
+    return fit_sequence(clip.joints15, clip.fps, sample_indices=clip.resampled_indices(20.0),
+                        name=clip.name).params
+
+
+@pytest.fixture(scope="module")
+def apm(walk):
+    return ActionPrimitiveModel(clusters=8, length=D).fit([walk])
+
+
+@pytest.fixture(scope="module")
+def particles(walk):
+    rng = np.random.default_rng(5)
+    return walk[20] + rng.normal(0, 0.02, (400, N_PARAMS))
+
+
+def _cfg(**kw):
+    return dataclasses.replace(MotionConfig(), **kw)
+
+
+def test_diffusion_sigma_by_parameter_kind():
+    s = diffusion_sigma(_cfg(diffusion_position_m=0.01, diffusion_arm_rad=0.2))
+    assert s.shape == (N_PARAMS,)
+    np.testing.assert_array_equal(s[:3], 0.01)
+    np.testing.assert_array_equal(s[PARTITION_INDEX["left_arm"]], 0.2)
+    np.testing.assert_array_equal(s[PARTITION_INDEX["right_leg"]], 0.1)
+
+
+def test_without_apm_it_is_gaussian_diffusion_of_the_partition_only():
+    mm = MotionModel(None, _cfg(diffusion_position_m=0.03, diffusion_spine_rad=0.02))
+    p = np.zeros((20000, N_PARAMS))
+    out = mm.propagate(p, "torso", None, np.random.default_rng(0))
+    cols = PARTITION_INDEX["torso"]
+    std = out[:, cols].std(0)
+    np.testing.assert_allclose(std, mm.sigma[cols], rtol=0.03)
+    assert np.all(np.abs(out[:, cols].mean(0)) < 4 * mm.sigma[cols] / np.sqrt(len(p)))
+    others = np.setdiff1d(np.arange(N_PARAMS), cols)
+    np.testing.assert_array_equal(out[:, others], 0.0)
+    assert mm.propagate(p, "torso", None, np.random.default_rng(0)) is not p
+
+
+def test_switching_zero_equals_no_apm(apm, walk, particles):
+    a = MotionModel(apm, _cfg(switching_probability=0.0)).propagate(
+        particles, "left_leg", walk[18:20], np.random.default_rng(2))
+    b = MotionModel(None, _cfg()).propagate(particles, "left_leg", walk[18:20],
+                                             np.random.default_rng(2))
+    np.testing.assert_array_equal(a, b)
+
+
+def test_torso_is_never_moved_by_the_apm(apm, walk, particles):
+    a = MotionModel(apm, _cfg(switching_probability=1.0)).propagate(
+        particles, "torso", walk[18:20], np.random.default_rng(2))
+    b = MotionModel(None, _cfg()).propagate(particles, "torso", walk[18:20],
+                                             np.random.default_rng(2))
+    np.testing.assert_array_equal(a, b)
+
+
+def test_limb_update_uses_limb_or_segment_models(apm, walk, particles):
+    hist = walk[18:20]
+    cfg = _cfg(switching_probability=1.0, heating=0.0, difference_probability=1.0)
+    cols = PARTITION_INDEX["right_arm"]
+    limb = MotionModel(apm, dataclasses.replace(cfg, segment_probability=0.0)).propagate(
+        particles, "right_arm", hist, np.random.default_rng(1))
+    ref = apm.predict("right_arm", hist, particles, np.random.default_rng(0), 0.0,
+                      mode="difference")
+    np.testing.assert_allclose(limb[:, cols], ref, atol=1e-12)
+    seg = MotionModel(apm, dataclasses.replace(cfg, segment_probability=1.0)).propagate(
+        particles, "right_arm", hist, np.random.default_rng(1))
+    for name in ("right_upper_arm", "right_lower_arm"):
+        ref = apm.predict(name, hist, particles, np.random.default_rng(0), 0.0,
+                          mode="difference")
+        np.testing.assert_allclose(seg[:, BFV_INDEX[name]], ref, atol=1e-12)
+    others = np.setdiff1d(np.arange(N_PARAMS), cols)
+    np.testing.assert_array_equal(seg[:, others], particles[:, others])
+
+
+def test_half_of_the_particles_take_the_apm_branch(apm, walk, particles):
+    hist = walk[18:20]
+    cfg = _cfg(heating=0.0, difference_probability=1.0, segment_probability=0.0)
+    out = MotionModel(apm, cfg).propagate(particles, "head", hist, np.random.default_rng(7))
+    ap = apm.predict("head", hist, particles, np.random.default_rng(0), 0.0, mode="difference")
+    on_ap = np.all(np.abs(out[:, PARTITION_INDEX["head"]] - ap) < 1e-12, axis=1)
+    # Binomial(400, 0.5): 4 standard deviations are 40 particles.
+    assert abs(on_ap.sum() - 200) < 40
+    # The others were diffused with the head sigma.
+    step = out[~on_ap][:, PARTITION_INDEX["head"]] - particles[~on_ap][:, PARTITION_INDEX["head"]]
+    assert 0.7 * 0.03 < step.std() < 1.3 * 0.03
+
+
+def test_whole_particle_update(apm, walk, particles):
+    cfg = _cfg(switching_probability=1.0, heating=0.0, difference_probability=1.0)
+    out = MotionModel(apm, cfg).propagate(particles, "all", walk[18:20],
+                                          np.random.default_rng(3))
+    ref = apm.predict("whole_body", walk[18:20], particles, np.random.default_rng(0), 0.0,
+                      mode="difference")
+    np.testing.assert_allclose(out[:, JOINT_ANGLE_INDEX], ref, atol=1e-12)
+    torso = PARTITION_INDEX["torso"]
+    assert np.all(out[:, torso] != particles[:, torso])       # diffused, not AP
+
+
+def test_columns_nudge_and_short_history(apm, walk, particles):
+    mm = MotionModel(apm, _cfg(switching_probability=1.0))
+    cols = np.array([0, 1, 3])
+    out = mm.propagate(particles, cols, walk[18:20], np.random.default_rng(0),
+                       diffusion_scale=0.1)
+    others = np.setdiff1d(np.arange(N_PARAMS), cols)
+    np.testing.assert_array_equal(out[:, others], particles[:, others])
+    step = out[:, cols] - particles[:, cols]
+    np.testing.assert_allclose(step.std(0), 0.1 * mm.sigma[cols], rtol=0.15)
+    # Only one previous estimate (D - 1 = 2 needed): plain diffusion.
+    a = mm.propagate(particles, "left_arm", walk[19:20], np.random.default_rng(4))
+    b = MotionModel(None).propagate(particles, "left_arm", None, np.random.default_rng(4))
+    np.testing.assert_array_equal(a, b)
+
+
+def test_float32_deterministic_and_per_particle_history(apm, walk, particles):
+    mm = MotionModel(apm, _cfg())
+    p32 = particles.astype(np.float32)
+    a = mm.propagate(p32, "left_leg", walk[18:20], np.random.default_rng(6))
+    b = mm.propagate(p32, "left_leg", walk[18:20], np.random.default_rng(6))
+    assert a.dtype == np.float32 and a.shape == p32.shape
+    np.testing.assert_array_equal(a, b)
+    per = np.broadcast_to(walk[18:20], (len(particles), 2, N_PARAMS))
+    c = mm.propagate(p32, "left_leg", per, np.random.default_rng(6))
+    np.testing.assert_array_equal(a, c)
+
+
+def test_bad_arguments_are_named(apm, particles):
+    with pytest.raises(APMError, match="motion.length=15"):
+        MotionModel(apm, _cfg(length=15))
+    with pytest.raises(ValueError, match="switching_probability"):
+        MotionModel(None, _cfg(switching_probability=1.5))
+    mm = MotionModel(None)
+    with pytest.raises(KeyError, match="unknown part 'tail'"):
+        mm.propagate(particles, "tail", None, np.random.default_rng(0))
+    with pytest.raises(KeyError, match="columns"):
+        mm.propagate(particles, np.array([30]), None, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="particles"):
+        mm.propagate(particles[:, :20], "torso", None, np.random.default_rng(0))
