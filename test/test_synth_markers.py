@@ -6,15 +6,16 @@ import numpy as np
 import pytest
 
 from hppf_ros.data.clips import load_clip
-from hppf_ros.data.humaneva.body_pose import BodyPoseConverter, limb_parameters, resolve_dynamic
-from hppf_ros.data.humaneva.mocap import MocapTrial
-from hppf_ros.data.synth.body import BodyShape, build_body
-from hppf_ros.data.synth.markers import (
+from hppf_ros.data.humaneva.body_pose import (
     HEAD_LENGTH_MM,
     SHAPE_MARKERS,
-    VALIDITY_MARKERS,
-    synthesise_mocap,
+    BodyPoseConverter,
+    limb_parameters,
+    resolve_dynamic,
 )
+from hppf_ros.data.humaneva.mocap import MocapTrial
+from hppf_ros.data.synth.body import BodyShape, build_body
+from hppf_ros.data.synth.markers import VALIDITY_MARKERS, synthesise_mocap
 from hppf_ros.data.synth.skeleton import clip_pose, rest_pose
 from hppf_ros.joints import BODY_POSE_INDEX, JOINT_INDEX, body_pose_to_joints
 

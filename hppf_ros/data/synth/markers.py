@@ -39,27 +39,23 @@ import dataclasses
 
 import numpy as np
 
+from hppf_ros.data.humaneva.body_pose import (
+    HEAD_LENGTH_MM,
+    PELVIS_BACK_MM,
+)
+from hppf_ros.data.humaneva.body_pose import VALIDITY_MARKERS as TOOLBOX_VALIDITY_MARKERS
 from hppf_ros.data.synth.body import BodyGeometry, BodyShape
 from hppf_ros.data.synth.skeleton import ANTERIOR_LOCAL, Pose
 
-#: The toolbox's constant neck-to-head-top length, mm (humaneva.md 3.6, L18).
-HEAD_LENGTH_MM = 316.103
-#: Distance of the pelvis joint behind PELO in the toolbox (humaneva.md 3.8), mm.
-PELVIS_BACK_MM = 50.0
 #: Vicon marker radius the toolbox subtracts (``MARKER_SIZE / 2``), mm.
 MARKER_RADIUS_MM = 7.0
 #: Scale of the axis points of quartets without a natural length, mm.
 AXIS_SCALE_MM = 100.0
 
-#: The 39 markers the toolbox requires in every valid frame (humaneva.md 3.3).
-VALIDITY_MARKERS: tuple[str, ...] = (
-    "RASI", "LASI", "LPSI", "RELB", "STRN", "LTHI", "LWRA", "LELB", "T10", "RWRA", "RUPA",
-    "RKNE", "RBAK", "LKNE", "CLAV", "RSHO", "LSHO", "C7", "RTIB", "LTIB", "LBHD", "RBHD",
-    "RFHD", "LFHD", "LANK", "LHEE", "RANK", "LTOE", "RTOE", "RHEE", "LFIN", "RFRM", "LFRM",
-    "RWRB", "RFIN", "LWRB", "RTHI", "LUPA", "RPSI",
+#: The 39 validity markers written by name: the first of each toolbox alternative.
+VALIDITY_MARKERS: tuple[str, ...] = tuple(
+    m if isinstance(m, str) else m[0] for m in TOOLBOX_VALIDITY_MARKERS
 )
-#: Raw markers the limb shape parameters come from (humaneva.md 3.5).
-SHAPE_MARKERS: tuple[str, ...] = ("LSHO", "RSHO", "STRN", "T10", "LBHD", "LFHD", "RFHD", "RBHD")
 #: Plug-in-Gait segments written as O, P, A, L quartets (13 required + 6 unused by 3.8).
 QUARTETS: tuple[str, ...] = (
     "PEL", "TRX", "HED", "LFE", "LTI", "RFE", "RTI", "LCL", "LHU", "LRA", "RCL", "RHU", "RRA",

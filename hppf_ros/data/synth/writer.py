@@ -37,7 +37,7 @@ import numpy as np
 from hppf_ros import __version__
 from hppf_ros.camera import CalData, Camera, write_cal
 from hppf_ros.data.clips import Clip
-from hppf_ros.data.humaneva.sync import OffsetFile, write_ofs
+from hppf_ros.data.humaneva.sync import VIDEO_RATE_HZ, OffsetFile, write_ofs
 from hppf_ros.data.humaneva.write import write_mocap_mat, write_mp
 from hppf_ros.data.synth.body import BodyGeometry, BodyShape, build_body
 from hppf_ros.data.synth.markers import MocapTrials, synthesise_mocap
@@ -46,8 +46,7 @@ from hppf_ros.data.synth.rig import RigSpec, check_visibility, fit_rig
 from hppf_ros.data.synth.scene import Scene
 from hppf_ros.data.synth.skeleton import clip_pose, rest_pose
 
-MOCAP_RATE_HZ = 120.0
-VIDEO_RATE_HZ = 60.0
+MOCAP_RATE_HZ = 2.0 * VIDEO_RATE_HZ  # HumanEva-II mocap: two rows per video frame
 #: Rows of the static trial (a neutral T-pose).
 STATIC_ROWS = 5
 #: Extra room around the camera circle, m.
