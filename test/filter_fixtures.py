@@ -43,16 +43,16 @@ class JointLikelihood:
         d = np.linalg.norm(j - self.target_joints[None], axis=-1)          # (P, 15)
         return np.stack([d[:, idx].mean(axis=1) for idx in PART_JOINTS], axis=1)
 
-    def parts(self, particles: np.ndarray, part_ids: np.ndarray) -> np.ndarray:
+    def log_parts(self, particles: np.ndarray, part_ids: np.ndarray) -> np.ndarray:
         self.calls["parts"] += len(particles) * len(part_ids)
         d = self._part_distances(particles)[:, np.asarray(part_ids)]
-        return np.exp(-0.5 * (d / self.s) ** 2)
+        return -0.5 * (d / self.s) ** 2
 
-    def partition(self, particles: np.ndarray, partition: str) -> np.ndarray:
+    def log_partition(self, particles: np.ndarray, partition: str) -> np.ndarray:
         ids = [i for i, x in enumerate(PART_PARTITION) if x == partition]
-        return self.parts(particles, np.array(ids)).prod(axis=1)
+        return self.log_parts(particles, np.array(ids)).sum(axis=1)
 
-    def global_(self, particles: np.ndarray) -> np.ndarray:
+    def log_global(self, particles: np.ndarray) -> np.ndarray:
         self.calls["global"] += len(particles)
         d = self._part_distances(particles).mean(axis=1)
-        return np.exp(-0.5 * (d / (2 * self.s)) ** 2)
+        return -0.5 * (d / (2 * self.s)) ** 2

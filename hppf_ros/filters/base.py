@@ -35,24 +35,25 @@ from hppf_ros.model.kinematics import joint_positions
 from hppf_ros.model.params import ANGLE_INDEX, N_PARAMS, check_params, log_prior
 from hppf_ros.model.shape import N_PARTS, BodyShape
 
-#: Floor of a likelihood value before its log is taken (a zero likelihood is "very unlikely",
-#: not "impossible": the filter must never end with no finite weight).
-LOG_FLOOR = -700.0
 ALL_PARTS: np.ndarray = np.arange(N_PARTS)
 ALL_PARTS.setflags(write=False)
 
 
 class Likelihood(Protocol):
-    """The batched likelihoods every filter weighs particles with (hppf.md section 5)."""
+    """The batched log likelihoods every filter weighs particles with (hppf.md section 5).
 
-    def partition(self, particles: np.ndarray, partition: str) -> np.ndarray:
-        """Partition likelihood lambda_x ``(P, 24) -> (P,)``."""
+    Implemented by ``hppf_ros.likelihood.BodyLikelihood``; logs because products over
+    parts and cameras leave float range.
+    """
 
-    def parts(self, particles: np.ndarray, part_ids: np.ndarray) -> np.ndarray:
-        """Per-part likelihoods lambda_i ``(P, 24) -> (P, n)`` (product over cameras)."""
+    def log_partition(self, particles: np.ndarray, partition: str) -> np.ndarray:
+        """``log lambda_x`` of one partition ``(P, 24) -> (P,)``."""
 
-    def global_(self, particles: np.ndarray) -> np.ndarray:
-        """Global likelihood G ``(P, 24) -> (P,)``."""
+    def log_parts(self, particles: np.ndarray, parts: object) -> np.ndarray:
+        """``log lambda_i`` per part ``(P, 24) -> (P, n)`` (sum over cameras)."""
+
+    def log_global(self, particles: np.ndarray) -> np.ndarray:
+        """``log G`` ``(P, 24) -> (P,)``."""
 
 
 class Motion(Protocol):
@@ -115,15 +116,6 @@ class FilterResult:
     evaluations: Evaluations
     timings_ms: dict[str, float]
     diagnostics: dict[str, list[float]] = dataclasses.field(default_factory=dict)
-
-
-def safe_log(values: np.ndarray) -> np.ndarray:
-    """``log`` of likelihood values, floored at :data:`LOG_FLOOR` (zeros stay finite)."""
-    v = np.asarray(values, dtype=float)
-    if not np.all(np.isfinite(v)) or np.any(v < 0):
-        raise ValueError("likelihood values must be finite and >= 0")
-    with np.errstate(divide="ignore"):
-        return np.maximum(np.log(v), LOG_FLOOR)
 
 
 def weights_from_log(log_w: np.ndarray) -> np.ndarray:
@@ -230,8 +222,8 @@ class ParticleFilter:
         body can judge (silhouette pixels nobody explains).
         """
         n = particles.shape[0]
-        part_ll = safe_log(self.likelihood.parts(particles, ALL_PARTS)).sum(axis=1)
-        glob = safe_log(self.likelihood.global_(particles))
+        part_ll = self.likelihood.log_parts(particles, ALL_PARTS).sum(axis=1)
+        glob = self.likelihood.log_global(particles)
         count.part += n * N_PARTS
         count.body += n
         return part_ll + glob + log_prior(particles)

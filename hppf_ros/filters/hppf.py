@@ -37,7 +37,6 @@ from hppf_ros.filters.base import (
     ParticleFilter,
     StageTimer,
     resample_columns,
-    safe_log,
 )
 from hppf_ros.filters.resampling import truncated_systematic
 from hppf_ros.model.params import (
@@ -83,7 +82,7 @@ class HPPF(ParticleFilter):
                         extra_columns: np.ndarray, count: Evaluations) -> tuple[np.ndarray,
                                                                                np.ndarray]:
         """``(log weight, log likelihood)`` of one partition: prior(columns) x lambda_x."""
-        log_lik = safe_log(self.likelihood.partition(particles, partition))
+        log_lik = np.asarray(self.likelihood.log_partition(particles, partition), float)
         count.part += particles.shape[0] * PARTS_IN_PARTITION[partition]
         log_pr = np.log(np.maximum(partition_prior(particles, partition), 1e-300))
         if extra_columns.size:
@@ -140,7 +139,7 @@ class HPPF(ParticleFilter):
         for level in LEVELS:
             particles = self.run_level(particles, level, history, rng, carried, count, timer)
         with timer("likelihood"):
-            log_w = safe_log(self.likelihood.global_(particles)) + log_prior(particles)
+            log_w = np.asarray(self.likelihood.log_global(particles), float) + log_prior(particles)
             count.body += particles.shape[0]
             if self.config.global_weight == "global_parts":
                 log_w = log_w + carried.sum(axis=1)

@@ -1,0 +1,336 @@
+r"""``hppf track``: run the tracker over a bag offline; write a result bag and a JSON summary.
+
+Example::
+
+    hppf track data/s2_combo.bag --particles 200 --algorithm hppf --out result.bag \\
+        --json summary.json
+
+Frame sets are read from the bag (``hppf_ros.data.bag``). The tracker starts at the first
+frame set's ground truth (``/ground_truth/joints``) unless ``--init`` names a ``.npy`` or
+``.json`` file with 15 joints ``(15, 3)`` in metres or 24 parameters.
+
+Background models: bags carry no background recordings, so ``hppf track`` looks for them
+in the HumanEva tree the bag was converted from: ``--background ROOT`` (a data set root
+holding ``<subject>/Background/...``), else the ``source_root`` that ``hppf humaneva2bag``
+recorded in the bag's metadata if it still exists (the default demo: the synthetic
+sequence's cache folder). Subject, action and trial come from the bag's metadata. Without
+background frames (or with ``--adaptive-background``) each camera uses the adaptive
+OpenCV model, which needs ``observe.adaptive_warmup_frames`` frames to settle.
+
+The result bag (written atomically: no partial bag on error or Ctrl-C) has, per estimate,
+stamped with its frame set's stamp: ``/hppf_tracker/joints`` (geometry_msgs/PoseArray, the
+15 HumanEva joints in the world frame, the order of ``hppf_ros.joints.JOINT_NAMES``) and
+``/humans/bodies/<id>/joint_states`` (sensor_msgs/JointState, REP-155 names, see
+``hppf_ros.rep155``). The JSON summary holds per-frame 3D errors (absolute and relative, mm),
+2D errors per camera (px), their means, the likelihood evaluations and the time per frame
+by stage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+JOINTS_TOPIC = "/hppf_tracker/joints"
+JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
+DEFAULT_BODY_ID = "hppf0"
+
+
+class TrackCommandError(ValueError):
+    """Bad input to ``hppf track`` (the message names the file or option)."""
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``track`` subcommand."""
+    p = subparsers.add_parser("track", help="track a bag offline; result bag + JSON summary",
+                              description=__doc__,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("bag", type=Path, help="input bag (from hppf humaneva2bag)")
+    p.add_argument("--config", type=Path, default=None,
+                   help="tracker YAML (plain keys or a ROS params file, node hppf_tracker)")
+    p.add_argument("--particles", type=int, default=None, help="particles (default 200)")
+    p.add_argument("--algorithm", choices=("hppf", "apf", "sir"), default=None,
+                   help="filter (default hppf)")
+    p.add_argument("--cameras", default=None,
+                   help="comma-separated camera names (default: all in the bag)")
+    p.add_argument("--apm", type=Path, default=None,
+                   help="action primitive model .npz (default: the shipped one)")
+    p.add_argument("--no-apm", action="store_true", help="plain Gaussian diffusion")
+    p.add_argument("--init", type=Path, default=None,
+                   help=".npy/.json initial pose: 15 joints (m) or 24 parameters")
+    p.add_argument("--seed", type=int, default=None, help="random seed (default 0)")
+    p.add_argument("--frames", type=int, default=None, help="track only the first N frame sets")
+    p.add_argument("--background", type=Path, default=None,
+                   help="HumanEva data set root with the sequence's background recordings")
+    p.add_argument("--adaptive-background", action="store_true",
+                   help="use the adaptive background model even if recordings exist")
+    p.add_argument("--body-id", default=DEFAULT_BODY_ID, help="REP-155 body id")
+    p.add_argument("--out", type=Path, default=None, help="result bag to write")
+    p.add_argument("--force", action="store_true", help="replace an existing result bag")
+    p.add_argument("--json", type=Path, default=None, help="JSON summary to write")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+# ------------------------------------------------------------------------------ inputs
+
+def load_pose(path: Path) -> np.ndarray:
+    """An initial pose from ``.npy`` or ``.json``: ``(15, 3)`` joints (m) or ``(24,)`` params."""
+    try:
+        if path.suffix == ".npy":
+            pose = np.load(path, allow_pickle=False)
+        elif path.suffix == ".json":
+            data = json.loads(path.read_text())
+            if isinstance(data, dict):
+                data = data.get("joints15_m", data.get("params"))
+            pose = np.asarray(data, dtype=float)
+        else:
+            raise TrackCommandError(f"{path}: --init must be a .npy or .json file")
+    except (OSError, ValueError, TypeError) as exc:
+        if isinstance(exc, TrackCommandError):
+            raise
+        raise TrackCommandError(f"{path}: cannot read the initial pose: {exc}") from exc
+    pose = np.asarray(pose, dtype=float)
+    if pose.shape not in ((15, 3), (24,)) or not np.all(np.isfinite(pose)):
+        raise TrackCommandError(f"{path}: expected 15 joints (15, 3) in metres or 24 "
+                                f"parameters, got shape {pose.shape}")
+    return pose
+
+
+def background_frames(bag: Any, root: Path | None, cameras: list[str]) -> dict[str, Any]:
+    """Background frames per camera from a HumanEva tree (``{}`` if there is none).
+
+    ``root`` None: the ``source_root`` recorded in the bag, if it still exists.
+    """
+    from hppf_ros.data.humaneva import HumanEvaError, HumanEvaSequence
+
+    explicit = root is not None
+    if root is None:
+        recorded = bag.custom_data.get("source_root", "")
+        root = Path(recorded) if recorded else None
+        if root is None or not root.is_dir():
+            return {}
+    meta = bag.custom_data
+    try:
+        seq = HumanEvaSequence(root, meta["subject"], meta["action"], meta["trial"],
+                               cameras=cameras)
+        return {cam: list(seq.background(cam)) for cam in cameras}
+    except (KeyError, HumanEvaError, OSError) as exc:
+        if explicit:
+            raise TrackCommandError(f"--background {root}: no background recordings for "
+                                    f"{cameras}: {exc}") from exc
+        log.warning("%s: no background recordings (%s); using the adaptive model", root, exc)
+        return {}
+
+
+# ------------------------------------------------------------------------------ running
+
+def track(tracker: Any, frame_sets: Iterable[Any], init: np.ndarray | None = None,
+          progress: Any = None) -> Iterator[tuple[Any, Any]]:
+    """Yield ``(frame_set, estimate)``: the first frame set initialises, the rest step."""
+    started = False
+    for fs in frame_sets:
+        if not started:
+            pose = init if init is not None else fs.ground_truth
+            if pose is None:
+                raise TrackCommandError(f"frame set {fs.stamp_ns} (frame {fs.frame}): no ground "
+                                        f"truth to initialise from; pass --init POSE")
+            est = tracker.initialise(fs, pose)
+            started = True
+        else:
+            est = tracker.step(fs)
+        if progress is not None:
+            progress.update(1, note=f"conf {est.confidence:.2f}" + (" LOST" if est.lost else ""))
+        yield fs, est
+
+
+def _mean(values: list[float | None]) -> float | None:
+    vals = [v for v in values if v is not None and math.isfinite(v)]
+    return float(np.mean(vals)) if vals else None
+
+
+def summarise(records: list[dict[str, Any]], cameras: dict[str, Any],
+              extra: dict[str, Any]) -> dict[str, Any]:
+    """The JSON summary of per-frame records (estimate + ground truth)."""
+    from hppf_ros.evaluate import error_2d, error_3d
+
+    frames = []
+    for r in records:
+        est, gt = r["estimate"], r["ground_truth"]
+        row: dict[str, Any] = {"frame": est.frame, "stamp_ns": est.stamp_ns,
+                               "confidence": est.confidence, "lost": est.lost,
+                               "evaluations": est.evaluations, "timings_ms": est.timings_ms,
+                               "action_primitives": est.action_primitives}
+        if gt is not None:
+            row["error_3d_mm"] = error_3d(gt, est.joints15).mean
+            row["error_3d_relative_mm"] = error_3d(gt, est.joints15, relative=True).mean
+            row["error_2d_px"] = {name: error_2d(gt, est.joints15, cam).mean
+                                  for name, cam in cameras.items()}
+        frames.append(row)
+    tracked = [f for f in frames[1:]] or frames   # frame 0 is the initial pose itself
+    stages = sorted({k for f in tracked for k in f["timings_ms"]})
+    errors3 = [f.get("error_3d_mm") for f in tracked]
+    return {
+        **extra,
+        "n_frames": len(frames),
+        "mean_error_3d_mm": _mean(errors3),
+        "max_error_3d_mm": max((e for e in errors3 if e is not None), default=None),
+        "mean_error_3d_relative_mm": _mean([f.get("error_3d_relative_mm") for f in tracked]),
+        "mean_error_2d_px": {c: _mean([f.get("error_2d_px", {}).get(c) for f in tracked])
+                             for c in cameras},
+        "mean_timings_ms": {s: _mean([f["timings_ms"].get(s) for f in tracked]) for s in stages},
+        "mean_evaluations": {k: _mean([f["evaluations"][k] for f in tracked])
+                             for k in ("part", "body")},
+        "frames_lost": sum(1 for f in frames if f["lost"]),
+        "frames": frames,
+    }
+
+
+def _json_ready(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_ready(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+class ResultBag:
+    """The result bag's connections and writes (inside an open ``AtomicBagWriter``)."""
+
+    def __init__(self, writer: Any, body_id: str, world_frame: str) -> None:
+        from hppf_ros import rep155
+        from hppf_ros.data.bag import topics as tp
+
+        self.writer = writer
+        self.body_id = body_id
+        self.world_frame = world_frame
+        self.names = rep155.joint_names(body_id)
+        self.joints = writer.add_connection(JOINTS_TOPIC, tp.POSE_ARRAY_TYPE, tp.STREAM_QOS)
+        self.states = writer.add_connection(rep155.joint_states_topic(body_id),
+                                            JOINT_STATE_TYPE, tp.STREAM_QOS)
+
+    def write(self, est: Any) -> None:
+        """Both messages of one estimate, at bag time = header stamp = the frame set's."""
+        from hppf_ros import rep155
+        from hppf_ros.data.messages import header_fields, joints_to_pose_array_fields
+
+        self.writer.write_fields(self.joints, est.stamp_ns, joints_to_pose_array_fields(
+            est.joints15, est.stamp_ns, self.world_frame))
+        self.writer.write_fields(self.states, est.stamp_ns, {
+            "header": header_fields(est.stamp_ns, self.world_frame),
+            "name": self.names, "position": rep155.joint_state_values(est.params),
+            "velocity": [], "effort": []})
+
+
+def build_config(args: argparse.Namespace) -> Any:
+    """The tracker configuration: YAML (if given), then the command-line overrides."""
+    from hppf_ros.config import TrackerConfig, load_yaml, with_overrides
+
+    cfg = load_yaml(args.config, "hppf_tracker") if args.config else TrackerConfig()
+    overrides: dict[str, Any] = {}
+    for key in ("particles", "algorithm", "seed"):
+        if getattr(args, key) is not None:
+            overrides[key] = getattr(args, key)
+    if args.apm is not None:
+        overrides["motion.apm_path"] = str(args.apm)
+    if args.no_apm:
+        overrides["motion.use_apm"] = False
+    return with_overrides(cfg, overrides)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Track the bag; print the mean errors."""
+    import itertools
+    import time
+
+    from hppf_ros.config import ConfigError
+    from hppf_ros.data.bag.errors import BagError
+    from hppf_ros.data.bag.progress import Progress
+    from hppf_ros.data.bag.reader import BagReader
+    from hppf_ros.data.bag.topics import WORLD_FRAME, image_topic
+    from hppf_ros.data.bag.writer import AtomicBagWriter
+    from hppf_ros.motion import APMError
+    from hppf_ros.tracker import Tracker, TrackerError
+
+    try:
+        cfg = build_config(args)
+        init = load_pose(args.init) if args.init is not None else None
+        with BagReader(args.bag) as bag:
+            cameras = (args.cameras.split(",") if args.cameras else bag.camera_names)
+            missing = [c for c in cameras if c not in bag.camera_names]
+            if missing:
+                raise TrackCommandError(f"{args.bag}: no cameras {missing} "
+                                        f"(has {bag.camera_names})")
+            tracker = Tracker(cfg)
+            backgrounds = ({} if args.adaptive_background
+                           else background_frames(bag, args.background, cameras))
+            for cam, frames in backgrounds.items():
+                tracker.set_background(cam, frames)
+            n = bag.topics[image_topic(cameras[0])][1]
+            n = n if args.frames is None else min(n, args.frames)
+            bar = None if args.quiet else Progress(n, f"track {args.bag.name}")
+            frame_sets = itertools.islice(bag.frame_sets(cameras), n)
+            records: list[dict[str, Any]] = []
+            cams: dict[str, Any] = {}
+            world = bag.custom_data.get("world_frame", WORLD_FRAME)
+            started = time.monotonic()
+            with _maybe_writer(args, AtomicBagWriter) as writer:
+                result = ResultBag(writer, args.body_id, world) if writer else None
+                for fs, est in track(tracker, frame_sets, init, bar):
+                    cams = {v.name: v.camera for v in fs.views}
+                    records.append({"estimate": est, "ground_truth": fs.ground_truth})
+                    if result is not None:
+                        result.write(est)
+                if writer is not None:
+                    writer.set_custom_data("source_bag", str(args.bag.resolve()))
+                    writer.set_custom_data("body_id", args.body_id)
+            if bar is not None:
+                bar.close()
+            if not records:
+                raise TrackCommandError(f"{args.bag}: no complete frame sets of {cameras}")
+            summary = summarise(records, cams, {
+                "bag": str(args.bag), "algorithm": cfg.algorithm, "particles": cfg.particles,
+                "seed": cfg.seed, "cameras": cameras,
+                "background": "recorded" if backgrounds else "adaptive",
+                "wall_seconds": time.monotonic() - started})
+    except (TrackCommandError, ConfigError, BagError, TrackerError, APMError) as exc:
+        print(f"hppf track: {exc}", file=sys.stderr)
+        return 2
+    if args.json is not None:
+        args.json.write_text(json.dumps(_json_ready(summary), indent=1))
+    print(f"{summary['n_frames']} frame sets, mean 3D error "
+          f"{_fmt(summary['mean_error_3d_mm'])} mm (max {_fmt(summary['max_error_3d_mm'])}), "
+          f"relative {_fmt(summary['mean_error_3d_relative_mm'])} mm, "
+          f"{_fmt(summary['mean_timings_ms'].get('total'))} ms/frame, "
+          f"{summary['frames_lost']} frames lost")
+    return 0
+
+
+def _fmt(v: float | None) -> str:
+    return "n/a" if v is None else f"{v:.1f}"
+
+
+class _NoWriter:
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+
+def _maybe_writer(args: argparse.Namespace, writer_cls: Any) -> Any:
+    return _NoWriter() if args.out is None else writer_cls(args.out, force=args.force)

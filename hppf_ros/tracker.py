@@ -1,0 +1,222 @@
+"""The one processing path: observe -> filter -> estimate, for the node, ``hppf track`` and benches.
+
+``Tracker(config)`` builds everything from one :class:`~hppf_ros.config.TrackerConfig`:
+a motion model (the shipped action primitive model unless ``motion.use_apm`` is false, or
+the ``apm`` given), and at :meth:`Tracker.initialise` per-camera observers, the body
+likelihood and the filter named by ``config.algorithm``. :meth:`Tracker.step` then turns
+each frame set into an :class:`~hppf_ros.estimate.Estimate`.
+
+Background models: a camera whose background frames were given with
+:meth:`Tracker.set_background` (HumanEva's empty-room recordings) gets HumanEva's Gaussian
+background model; any other camera an adaptive OpenCV model, which needs
+``observe.adaptive_warmup_frames`` frames before its masks mean anything (during those the
+silhouette cues are uninformative and the tracker leans on edges and colour).
+
+Cameras come from each frame set's views (``CameraView.camera``); they must be the same
+cameras, in the same order, as at initialisation.
+
+Confidence and track loss: the paper's global likelihood ``G = exp(-(miss/on)/0.25)``
+measures how much of the *foreground* the model fails to explain, so it is 1 when the
+subject has left every view (nothing to miss). The tracker's confidence is therefore ``G``
+of the estimate times the geometric mean of its ten part likelihoods (how well the parts
+are supported by silhouette, edges and colour). When it stays below
+``filter.lost_confidence`` for ``filter.lost_frames`` consecutive frame sets the estimate
+is flagged ``lost``; the caller decides how to :meth:`Tracker.reinitialise`.
+
+Determinism: one ``numpy.random.Generator`` seeded from ``config.seed`` at construction
+drives every draw, so the same configuration and input give identical estimates.
+
+The tracker imports no ROS module and nothing from ``hppf_ros.data``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from hppf_ros.config import TrackerConfig
+from hppf_ros.estimate import Estimate
+from hppf_ros.filters import make_filter
+from hppf_ros.filters.base import ALL_PARTS, FILTER_STAGES, ParticleFilter
+from hppf_ros.frame import FrameSet
+from hppf_ros.joints import N_JOINTS
+from hppf_ros.likelihood import BodyLikelihood
+from hppf_ros.model.fit import fit_pose, fit_shape
+from hppf_ros.model.kinematics import joint_positions
+from hppf_ros.model.params import N_PARAMS, check_params
+from hppf_ros.model.shape import BodyShape
+from hppf_ros.motion import ActionPrimitiveModel, MotionModel
+from hppf_ros.observe import Observer, observe_frame_set
+
+#: Previous estimates kept for the motion model (more than any useful AP length D).
+HISTORY_LENGTH = 32
+
+
+class TrackerError(RuntimeError):
+    """The tracker was used out of order or given frame sets it cannot track."""
+
+
+class Tracker:
+    """Configure once, ``initialise`` on a pose, then ``step`` frame set by frame set."""
+
+    def __init__(self, config: TrackerConfig | None = None,
+                 apm: ActionPrimitiveModel | None = None) -> None:
+        self.config = TrackerConfig() if config is None else config
+        cfg = self.config
+        if cfg.particles < 2:
+            raise TrackerError(f"particles: need at least 2, got {cfg.particles}")
+        self.motion = (MotionModel(apm, cfg.motion) if apm is not None
+                       else MotionModel.from_config(cfg.motion))
+        self.apm = self.motion.apm
+        self.rng = np.random.default_rng(cfg.seed)
+        self._backgrounds: dict[str, object] = {}
+        self.observers: dict[str, Observer] = {}
+        self.camera_names: list[str] = []
+        self.shape: BodyShape | None = None
+        self.likelihood = None
+        self.filter: ParticleFilter | None = None
+        self.history: list[np.ndarray] = []
+        self.low_confidence_frames = 0
+
+    # -- set-up ------------------------------------------------------------------------
+
+    def set_background(self, camera: str, frames: object) -> None:
+        """Background frames of ``camera``, used from the next :meth:`initialise` on.
+
+        One set ``(N, H, W, 3)`` uint8 RGB (or a sequence of such frames), or a list of sets.
+        """
+        self._backgrounds[camera] = frames
+        self.observers.pop(camera, None)
+
+    def _pose_params(self, pose: np.ndarray, shape: BodyShape | None
+                     ) -> tuple[np.ndarray, BodyShape]:
+        pose = np.asarray(pose, dtype=float)
+        if pose.shape == (N_JOINTS, 3):
+            shape = shape if shape is not None else fit_shape(pose[None])
+            return fit_pose(pose, shape), shape
+        if pose.shape == (N_PARAMS,):
+            shape = shape if shape is not None else self.shape
+            if shape is None:
+                raise TrackerError("initialise: a (24,) parameter pose needs a body shape "
+                                   "(pass shape=, or give 15 joints to fit one)")
+            return check_params(pose, "pose"), shape
+        raise TrackerError(f"initialise: pose must be ({N_JOINTS}, 3) joints in metres or "
+                           f"({N_PARAMS},) parameters, got shape {pose.shape}")
+
+    def _observers(self, frame_set: FrameSet) -> None:
+        for view in frame_set.views:
+            if view.name not in self.observers:
+                self.observers[view.name] = Observer(
+                    view.name, self.config.observe, background=self._backgrounds.get(view.name),
+                    shape=(view.camera.height, view.camera.width))
+
+    def initialise(self, frame_set: FrameSet, pose: np.ndarray,
+                   shape: BodyShape | None = None) -> Estimate:
+        """Start tracking at ``pose`` in ``frame_set`` (its estimate is the fitted pose).
+
+        ``pose``: the 15 HumanEva joints ``(15, 3)`` in metres (the body shape and the 24
+        parameters are fitted to them) or ``(24,)`` parameters with ``shape`` (or the shape
+        of an earlier initialisation). The frame's images give the reference colours.
+        """
+        start = time.perf_counter()
+        params, shape = self._pose_params(pose, shape)
+        self.shape = shape
+        self.camera_names = frame_set.camera_names
+        if not self.camera_names:
+            raise TrackerError(f"frame set {frame_set.stamp_ns}: no camera views")
+        self._observers(frame_set)
+        self.likelihood = BodyLikelihood(shape, [v.camera for v in frame_set.views],
+                                         self.config.likelihood, self.config.model)
+        obs_start = time.perf_counter()
+        self.likelihood.set_observations(observe_frame_set(frame_set, self.observers))
+        observation_ms = (time.perf_counter() - obs_start) * 1e3
+        self.likelihood.set_reference_colours(params)
+        self.filter = make_filter(self.config.algorithm, self.config.filter, self.likelihood,
+                                  self.motion, shape, self.config.particles)
+        self.filter.initialise(params)
+        self.history = [params.astype(float)]
+        self.low_confidence_frames = 0
+        timings = dict.fromkeys(FILTER_STAGES, 0.0)
+        timings["observation"] = observation_ms
+        return self._report(frame_set, params, timings, start, {"part": 0, "body": 0})
+
+    def reinitialise(self, frame_set: FrameSet, pose: np.ndarray) -> Estimate:
+        """Restart at ``pose`` (joints or parameters) with the same body shape and observers.
+
+        Background models keep what they learnt; the history and the loss count restart.
+        """
+        if self.shape is None:
+            raise TrackerError("reinitialise() before initialise()")
+        return self.initialise(frame_set, pose, shape=self.shape)
+
+    # -- tracking ----------------------------------------------------------------------
+
+    def _check_views(self, frame_set: FrameSet) -> None:
+        if frame_set.camera_names != self.camera_names:
+            raise TrackerError(f"frame set {frame_set.stamp_ns}: cameras "
+                               f"{frame_set.camera_names}, the tracker was initialised with "
+                               f"{self.camera_names}")
+
+    def step(self, frame_set: FrameSet) -> Estimate:
+        """Observe ``frame_set``, run the filter, return the estimate."""
+        if self.filter is None:
+            raise TrackerError("step() before initialise()")
+        self._check_views(frame_set)
+        start = time.perf_counter()
+        observations = observe_frame_set(frame_set, self.observers)
+        self.likelihood.set_observations(observations)
+        observation_ms = (time.perf_counter() - start) * 1e3
+        history = np.stack(self.history)
+        result = self.filter.step(history, self.rng)
+        self.history.append(result.params)
+        del self.history[:-HISTORY_LENGTH]
+        timings = dict(result.timings_ms)
+        timings["observation"] = observation_ms
+        return self._report(frame_set, result.params, timings, start,
+                            result.evaluations.as_dict())
+
+    def _report(self, frame_set: FrameSet, params: np.ndarray, timings: dict[str, float],
+                start: float, evaluations: dict[str, int]) -> Estimate:
+        est_start = time.perf_counter()
+        single = params[None].astype(float)
+        log_parts = np.asarray(self.likelihood.log_parts(single, ALL_PARTS), dtype=float)[0]
+        log_glob = float(np.asarray(self.likelihood.log_global(single), dtype=float)[0])
+        evaluations = {"part": evaluations["part"] + len(ALL_PARTS),
+                       "body": evaluations["body"] + 1}
+        parts = np.exp(log_parts)
+        confidence = float(np.exp(log_glob + log_parts.mean()))
+        if confidence < self.config.filter.lost_confidence:
+            self.low_confidence_frames += 1
+        else:
+            self.low_confidence_frames = 0
+        timings["estimate"] = timings.get("estimate", 0.0) + (time.perf_counter() - est_start) * 1e3
+        timings["total"] = (time.perf_counter() - start) * 1e3
+        return Estimate(
+            stamp_ns=int(frame_set.stamp_ns), frame=int(frame_set.frame),
+            params=np.asarray(params, dtype=float).copy(),
+            joints15=joint_positions(single, self.shape)[0],
+            part_confidence=parts, confidence=confidence,
+            action_primitives=self.action_primitives(params),
+            timings_ms=timings, evaluations=evaluations,
+            lost=self.low_confidence_frames >= self.config.filter.lost_frames)
+
+    def action_primitives(self, params: np.ndarray) -> dict[str, int]:
+        """Cluster id the estimate matches, per BFV (empty without a model or history)."""
+        if self.apm is None or len(self.history) < self.apm.length:
+            return {}
+        # The estimate's AP: the D - 1 estimates before it, then the estimate itself.
+        before = np.stack(self.history[-self.apm.length:-1])
+        matches = self.apm.match(before, np.asarray(params, float)[None])
+        return {name: int(ids[0]) for name, (ids, _sim) in matches.items()}
+
+    @property
+    def lost(self) -> bool:
+        """Whether the last estimate was flagged lost."""
+        return self.low_confidence_frames >= self.config.filter.lost_frames
+
+    @property
+    def cameras(self) -> Sequence[str]:
+        """Camera names the tracker was initialised with, in view order."""
+        return tuple(self.camera_names)
