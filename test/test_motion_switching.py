@@ -146,6 +146,8 @@ def test_float32_deterministic_and_per_particle_history(apm, walk, particles):
 def test_bad_arguments_are_named(apm, particles):
     with pytest.raises(APMError, match="motion.length=15"):
         MotionModel(apm, _cfg(length=15))
+    with pytest.raises(APMError, match="not fitted"):
+        MotionModel(ActionPrimitiveModel(), _cfg())
     with pytest.raises(ValueError, match="switching_probability"):
         MotionModel(None, _cfg(switching_probability=1.5))
     mm = MotionModel(None)

@@ -7,8 +7,9 @@
   diffusion and the APM prediction that the filters call level by level.
 """
 
-from hppf_ros.motion.apm import ActionPrimitiveModel, APMError, load_default
+from hppf_ros.motion.apm import ActionPrimitiveModel, APMError, default_model_path, load_default
+from hppf_ros.motion.stats import KindModel
 from hppf_ros.motion.switching import MotionModel, diffusion_sigma
 
-__all__ = ["APMError", "ActionPrimitiveModel", "MotionModel", "diffusion_sigma",
-           "load_default"]
+__all__ = ["APMError", "ActionPrimitiveModel", "KindModel", "MotionModel",
+           "default_model_path", "diffusion_sigma", "load_default"]

@@ -119,6 +119,11 @@ class ActionPrimitiveModel:
             raise APMError("action primitive model is not fitted: call fit() or load()")
         return kinds
 
+    @property
+    def fitted(self) -> bool:
+        """True once :meth:`fit` or :meth:`load` has given the model its clusters."""
+        return getattr(self, "kinds_", None) is not None
+
     def kind(self, bfv_name: str) -> KindModel:
         """The trained clusters of one BFV kind."""
         kinds = self._fitted()

@@ -40,6 +40,9 @@ def _pack(cov: np.ndarray) -> np.ndarray:
 
 
 def _unpack(packed: np.ndarray, what: str) -> np.ndarray:
+    if packed.ndim != 2:
+        raise APMError(f"{what}: expected (C, m (m + 1) / 2) packed covariances, "
+                       f"got shape {packed.shape}")
     c, n = packed.shape
     m = int(round((np.sqrt(8 * n + 1) - 1) / 2))
     if m * (m + 1) // 2 != n:

@@ -123,7 +123,8 @@ class MotionModel:
                  config: MotionConfig | None = None) -> None:
         self.config = MotionConfig() if config is None else config
         if apm is not None:
-            apm._fitted()
+            if not apm.fitted:
+                raise APMError("MotionModel: the action primitive model is not fitted")
             if apm.length != self.config.length:
                 raise APMError(f"motion.length={self.config.length} but the action primitive "
                                f"model has D={apm.length}; train one with "
