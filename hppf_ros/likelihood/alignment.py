@@ -1,0 +1,134 @@
+"""The global (alignment) likelihood's pixel counts, from samples over the part footprints.
+
+hppf.md section 5 / paper equation 10: in the bounding box of the projected model, grown by
+25 % of its size each way, ``count_miss`` = foreground pixels no projected part covers and
+``count_on`` = pixels that are foreground or model, ``G = exp(-(count_miss / count_on) / a)``.
+
+With ``F`` the foreground count in the box, ``A`` the model's area and ``I`` the area of
+model on foreground, ``count_miss = F - I`` and ``count_on = F + A - I``. ``F`` is exact and
+O(1) per particle from the foreground's integral image. ``A`` and ``I`` need the union of
+the ten projected parts; rasterising it per particle is what makes a global likelihood
+slow, so it is integrated instead over a fixed grid of samples inside each part's
+footprint quad (:mod:`hppf_ros.likelihood.footprint`):
+
+* sample ``(i, j)`` of an ``n_along x n_across`` grid sits at the bilinear image of the
+  cell centre ``(s, t) = ((i + 1/2) / n_along, (j + 1/2) / n_across)`` and carries the area
+  ``|J(s, t)| / (n_along n_across)`` (pixels^2); the Jacobian of a bilinear map is
+  bilinear, which the midpoint rule integrates exactly, so the weights add up to the
+  quad's exact area;
+* a sample inside a nearer part's quad belongs to that part and is dropped
+  (:func:`hppf_ros.likelihood.occlusion.covered`): the kept weights add up to the area of
+  the union, each pixel counted once;
+* ``I`` sums the kept weights of samples on foreground pixels (the binary mask), and both
+  ``A`` and ``I`` count only samples inside the image, like ``F``.
+
+The error against a full-resolution rasterisation is measured in
+``test/test_likelihood_global.py``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hppf_ros.likelihood.footprint import Footprints
+from hppf_ros.likelihood.occlusion import covered
+from hppf_ros.model.shape import N_PARTS
+from hppf_ros.observe import box_sums, pixel_index, take
+
+
+def grid(n_along: int, n_across: int) -> np.ndarray:
+    """Bilinear corner coefficients ``(S, 4)`` of the cell centres of the sample grid.
+
+    Corner order is that of ``Footprints.corners``: a-, b-, b+, a+ (``s`` runs a -> b,
+    ``t`` runs - -> +); sample ``i * n_across + j`` is cell ``(i, j)``.
+    """
+    if n_along < 1 or n_across < 1:
+        raise ValueError(f"global sample grid must be at least 1 x 1, got {n_along} x {n_across}")
+    s = (np.arange(n_along) + 0.5) / n_along
+    t = (np.arange(n_across) + 0.5) / n_across
+    s, t = (a.ravel() for a in np.meshgrid(s, t, indexing="ij"))
+    return np.stack([(1 - s) * (1 - t), s * (1 - t), s * t, (1 - s) * t], axis=-1)
+
+
+def samples(fp: Footprints, n_along: int, n_across: int
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sample points ``u, v (C, P, 10, S)`` and their areas ``(C, P, 10, S)``, pixels.
+
+    The Jacobian of the bilinear map is itself bilinear in ``(s, t)``, so it is
+    interpolated from its values at the four corners with the same coefficients as the
+    points, and the midpoint rule sums it exactly: the areas add up to the quad's area.
+    """
+    cu, cv = fp.corners                                     # (4, C, P, 10) each
+    coef = grid(n_along, n_across).astype(cu.dtype)         # (S, 4)
+
+    def interpolate(corner_values: np.ndarray) -> np.ndarray:
+        # four multiply-adds on (C, P, 10, S): no BLAS call (its threads fight over
+        # shared cores for a product this small)
+        out = corner_values[0][..., None] * coef[:, 0]
+        for k in (1, 2, 3):
+            out += corner_values[k][..., None] * coef[:, k]
+        return out
+
+    def cross(k0: int, k1: int, k2: int, k3: int) -> np.ndarray:
+        """The 2D cross product of (corner k1 - corner k0) and (corner k3 - corner k2)."""
+        return ((cu[k1] - cu[k0]) * (cv[k3] - cv[k2]) - (cv[k1] - cv[k0]) * (cu[k3] - cu[k2]))
+
+    # d/ds and d/dt at the corners a- (0), b- (1), b+ (2), a+ (3)
+    jac = np.stack([cross(0, 1, 0, 3), cross(0, 1, 1, 2), cross(3, 2, 1, 2), cross(3, 2, 0, 3)])
+    area = np.abs(interpolate(jac))
+    area /= n_along * n_across
+    return interpolate(cu), interpolate(cv), area
+
+
+def model_boxes(part_boxes: np.ndarray, growth: float, shape: tuple[int, int]) -> np.ndarray:
+    """Integer pixel boxes ``(..., 4)`` = (c0, r0, c1, r1) of the grown model bounds.
+
+    ``part_boxes (4, ..., 10)`` are ``Footprints.box`` (of one camera or all).
+
+    The box is the union of the part quads' bounds, grown by ``growth`` times its width (height) on
+    the left and right (top and bottom), clipped to the image; the box holds the pixels
+    whose centres are inside (``box_sums`` convention: ``c0 <= col < c1``).
+    """
+    with np.errstate(invalid="ignore"):
+        lo = np.fmin.reduce(part_boxes[:2], axis=-1)        # (2, ...) u0, v0; NaN skipped
+        hi = np.fmax.reduce(part_boxes[2:], axis=-1)
+    size = hi - lo
+    lo = lo - growth * size
+    hi = hi + growth * size
+    height, width = shape
+    limit = np.array([width, height], dtype=np.float64).reshape((2,) + (1,) * (lo.ndim - 1))
+    c_lo = np.clip(np.floor(lo.astype(np.float64) + 0.5), 0, limit)
+    c_hi = np.clip(np.floor(hi.astype(np.float64) + 0.5) + 1, 0, limit)
+    boxes = np.moveaxis(np.concatenate([c_lo, c_hi]), 0, -1)
+    return np.nan_to_num(boxes, nan=0.0).astype(np.int64)
+
+
+def counts(fp: Footprints, foregrounds: list[np.ndarray], integrals: list[np.ndarray],
+           n_along: int, n_across: int, growth: float
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(F, A, I)`` per camera and particle, ``(C, P)`` float64 (see the module docstring).
+
+    ``foregrounds`` are the cameras' binary ``(H, W)`` uint8 masks, ``integrals`` their
+    ``cv2.integral`` images.
+    """
+    u, v, area = samples(fp, n_along, n_across)
+    owned = ~covered(fp, np.arange(N_PARTS), u, v)
+    n_cam, n_part = u.shape[:2]
+    F = np.empty((n_cam, n_part))
+    A = np.empty((n_cam, n_part))
+    I = np.empty((n_cam, n_part))  # noqa: E741 - the name of the intersection in the docstring
+    for c, (mask, integral) in enumerate(zip(foregrounds, integrals, strict=True)):
+        flat, inside = pixel_index(np.stack([u[c], v[c]], axis=-1), mask.shape)
+        w = area[c] * (owned[c] & inside)
+        fg = take(mask, flat, inside)
+        A[c] = w.reshape(n_part, -1).sum(-1)
+        I[c] = (w * fg).reshape(n_part, -1).sum(-1)
+        F[c] = box_sums(integral, model_boxes(fp.box[:, c], growth, mask.shape))
+    return F, A, I
+
+
+def miss_ratio(F: np.ndarray, A: np.ndarray, I: np.ndarray) -> np.ndarray:  # noqa: E741
+    """``count_miss / count_on``; 1 where the box holds neither foreground nor model."""
+    miss = np.maximum(F - I, 0)
+    on = F + A - I
+    return np.where(on > 0, miss / np.where(on > 0, on, 1), 1.0)

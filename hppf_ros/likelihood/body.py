@@ -1,0 +1,415 @@
+"""``BodyLikelihood``: part, partition and global likelihoods of particles, batched.
+
+Built once per tracker (body shape, cameras, configuration); ``set_observations`` once per
+frame; then the filter asks for partition likelihoods level by level and for the global
+likelihood of whole particles. Everything is batched over particles x parts x points x
+cameras; the only Python loops are over the (four) cameras.
+
+Shared work. The partitions of one level are evaluated on the same particles, so the
+forward kinematics and the part footprints of the last particle array are cached (keyed by
+its contents) and reused by the next call.
+
+Likelihoods are combined in log space (products over parts and cameras become sums) and
+returned as float64; ``log_partition`` / ``log_parts`` / ``log_global`` give the logs,
+which a filter should prefer for normalising weights.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections import defaultdict
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+
+import numpy as np
+
+from hppf_ros.camera import Camera
+from hppf_ros.config import LikelihoodConfig, ModelConfig
+from hppf_ros.likelihood import alignment
+from hppf_ros.likelihood.footprint import Footprints, footprints
+from hppf_ros.likelihood.occlusion import covered
+from hppf_ros.likelihood.parts import (
+    PARTITION_PARTS,
+    colour_match,
+    contour_weights,
+    edge_terms,
+    part_ids,
+    silhouette_terms,
+)
+from hppf_ros.model.kinematics import BodyPose, forward_kinematics
+from hppf_ros.model.params import check_params
+from hppf_ros.model.points import PartPoints
+from hppf_ros.model.shape import N_PARTS, BodyShape
+from hppf_ros.observe import NO_LABEL, Observation, histograms, pixel_index, take
+
+#: A part needs at least this share of its interior points visible in a camera at
+#: initialisation for its reference colour histogram there to be trusted.
+MIN_REFERENCE_VISIBILITY = 0.25
+
+
+class LikelihoodError(ValueError):
+    """Bad input to the likelihood (observations, particles, configuration)."""
+
+
+@dataclasses.dataclass
+class EvaluationCounters:
+    """Work done, counted per particle evaluated.
+
+    ``part``: particle x part evaluations (a part in all cameras), ``partition``:
+    particle x partition evaluations, ``body``: whole-body (global) evaluations.
+    """
+
+    part: int = 0
+    partition: int = 0
+    body: int = 0
+
+    def reset(self) -> None:
+        """Zero all counters."""
+        self.part = self.partition = self.body = 0
+
+
+class StageTimer:
+    """Accumulated wall time (s) and call counts per named stage."""
+
+    def __init__(self) -> None:
+        """Start with no stages."""
+        self.seconds: dict[str, float] = defaultdict(float)
+        self.calls: dict[str, int] = defaultdict(int)
+
+    @contextmanager
+    def __call__(self, stage: str) -> Iterator[None]:
+        """Time the ``with`` block under ``stage``."""
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[stage] += time.perf_counter() - t0
+            self.calls[stage] += 1
+
+    def reset(self) -> None:
+        """Forget all stages."""
+        self.seconds.clear()
+        self.calls.clear()
+
+
+@dataclasses.dataclass(frozen=True)
+class CueTerms:
+    """Per-cue relevance ``r`` and match ``m`` (NaN where ``r == 0``), each ``(C, P, K)``.
+
+    Keys are the enabled cues among ``silhouette``, ``edge``, ``colour``.
+    """
+
+    relevance: dict[str, np.ndarray]
+    match: dict[str, np.ndarray]
+
+    def combined(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(M, R)`` of the part (see ``hppf_ros.likelihood.parts``), ``(C, P, K)``."""
+        r = np.stack(list(self.relevance.values()))
+        m = np.nan_to_num(np.stack(list(self.match.values())))
+        total = r.sum(0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            M = np.where(total > 0, (r * m).sum(0) / np.where(total > 0, total, 1), np.nan)
+        return M, r.mean(0)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Maps:
+    """One camera's observation maps, contiguous, in the working dtype."""
+
+    shape: tuple[int, int]
+    foreground_map: np.ndarray
+    foreground: np.ndarray
+    integral: np.ndarray
+    edge_map: np.ndarray
+    colour: np.ndarray
+    n_bins: int
+
+
+@dataclasses.dataclass(frozen=True)
+class _Points:
+    """Measurement points of K parts in every camera.
+
+    ``uv (C, P, K, N, 2)`` pixels and ``valid (C, P, K, N)`` (interior points first, then
+    the outline ring); the ring's world points and unit normals as component tuples
+    ``(x, y, z)`` of ``(P, K, No)`` arrays.
+    """
+
+    uv: np.ndarray
+    valid: np.ndarray
+    ring: tuple[np.ndarray, ...]
+    ring_normals: tuple[np.ndarray, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class _Geometry:
+    particles: np.ndarray
+    pose: BodyPose
+    fp: Footprints
+
+
+class BodyLikelihood:
+    """Likelihoods of ``(P, 24)`` particles given one frame's observations.
+
+    ``shape``: the subject's body; ``cameras``: the calibrated views, in the order of the
+    observations; ``config``: ``likelihood.*``; ``model``: ``model.*`` (measurement point
+    counts).
+    """
+
+    def __init__(self, shape: BodyShape, cameras: Sequence[Camera],
+                 config: LikelihoodConfig | None = None,
+                 model: ModelConfig | None = None) -> None:
+        """Precompute the part-frame measurement points; no observation yet."""
+        cfg = LikelihoodConfig() if config is None else config
+        if cfg.dtype not in ("float32", "float64"):
+            raise LikelihoodError(f"likelihood.dtype must be float32 or float64, got {cfg.dtype!r}")
+        for name in ("sharpness", "global_scale", "contour_tolerance"):
+            if not getattr(cfg, name) > 0:
+                raise LikelihoodError(f"likelihood.{name} must be > 0, got {getattr(cfg, name)}")
+        if cfg.bbox_growth < 0:
+            raise LikelihoodError(f"likelihood.bbox_growth must be >= 0, got {cfg.bbox_growth}")
+        if not (cfg.silhouette or cfg.edges or cfg.colour):
+            raise LikelihoodError("likelihood: silhouette, edges and colour are all off")
+        if not cameras:
+            raise LikelihoodError("likelihood: no cameras")
+        self.shape = shape
+        self.cameras = tuple(cameras)
+        self.config = cfg
+        self.dtype = np.dtype(cfg.dtype)
+        pts = PartPoints.build(shape, model)
+        self.n_interior = pts.interior.shape[1]
+        self.n_outline = pts.outline.shape[1]
+        dt = self.dtype
+        # (10, 3, N) so that rotations (P, K, 3, 3) @ local (K, 3, N) is one matmul.
+        self._local = np.concatenate([pts.interior, pts.outline], axis=1
+                                     ).transpose(0, 2, 1).astype(dt).copy()
+        self._normals = pts.outline_normals.transpose(0, 2, 1).astype(dt).copy()
+        self._centres = [cam.centre.astype(dt) for cam in self.cameras]
+        self._maps: list[_Maps] | None = None
+        self._reference: np.ndarray | None = None     # (C, 10, bins)
+        self._reference_ok: np.ndarray | None = None  # (C, 10)
+        self._geometry: _Geometry | None = None
+        self.counters = EvaluationCounters()
+        self.timing = StageTimer()
+
+    # -- per frame ------------------------------------------------------------------------
+    def set_observations(self, observations: Sequence[Observation]) -> None:
+        """Use this frame's observations (one per camera, in camera order)."""
+        if len(observations) != len(self.cameras):
+            raise LikelihoodError(f"expected {len(self.cameras)} observations (cameras "
+                                  f"{[c.name for c in self.cameras]}), got {len(observations)}")
+        maps = []
+        for cam, obs in zip(self.cameras, observations, strict=True):
+            if obs.camera != cam.name:
+                raise LikelihoodError(f"observation of camera {obs.camera!r} where camera "
+                                      f"{cam.name!r} was expected (same order as the cameras)")
+            if obs.shape != (cam.height, cam.width):
+                raise LikelihoodError(f"camera {cam.name}: observation is {obs.shape} (H, W), "
+                                      f"the camera is {(cam.height, cam.width)}")
+            maps.append(_Maps(
+                shape=obs.shape,
+                foreground_map=np.ascontiguousarray(obs.foreground_map, dtype=self.dtype),
+                foreground=np.ascontiguousarray(obs.foreground, dtype=np.uint8),
+                integral=obs.foreground_integral,
+                edge_map=np.ascontiguousarray(obs.edge_map, dtype=self.dtype),
+                colour=np.ascontiguousarray(obs.colour),
+                n_bins=int(obs.colour_bins),
+            ))
+        if self._reference is not None and self._reference.shape[-1] != maps[0].n_bins:
+            raise LikelihoodError(f"observations have {maps[0].n_bins} colour bins, the "
+                                  f"reference histograms {self._reference.shape[-1]}")
+        self._maps = maps
+
+    def set_reference_colours(self, params: np.ndarray) -> None:
+        """Take each part's reference colour histogram, per camera, at pose ``params (24,)``.
+
+        Uses the current observations (call at initialisation, with the initial pose). A
+        part with less than ``MIN_REFERENCE_VISIBILITY`` of its interior points visible in
+        a camera gets no reference there, and its colour cue is off in that camera.
+        """
+        p = check_params(params, "reference pose")
+        if p.ndim != 1:
+            raise LikelihoodError(f"reference pose: expected shape (24,), got {p.shape}")
+        maps = self._require_maps()
+        geo = self._geometry_of(p[None])
+        parts = np.arange(N_PARTS)
+        pts = self._points(geo, parts)
+        uv, valid = pts.uv[..., : self.n_interior, :], pts.valid[..., : self.n_interior]
+        visible = ~covered(geo.fp, parts, uv[..., 0], uv[..., 1])
+        refs, ok = [], []
+        for c, m in enumerate(maps):
+            flat, inside = pixel_index(uv[c], m.shape, valid[c])
+            labels = take(m.colour, flat, inside, fill=NO_LABEL)
+            counted = visible[c] & inside
+            refs.append(histograms(labels, m.n_bins, counted)[0])
+            ok.append(counted[0].mean(-1) >= MIN_REFERENCE_VISIBILITY)
+        self._reference = np.stack(refs)
+        self._reference_ok = np.stack(ok)
+
+    @property
+    def has_reference_colours(self) -> bool:
+        """Whether ``set_reference_colours`` has been called."""
+        return self._reference is not None
+
+    # -- likelihoods ----------------------------------------------------------------------
+    def log_parts(self, particles: np.ndarray, parts: object) -> np.ndarray:
+        """``log lambda`` of each part over all cameras: ``(P, K)`` float64.
+
+        ``parts``: part names or indices (``hppf_ros.model.shape.PART_NAMES``).
+        """
+        ids = part_ids(parts)
+        penalty = self._penalties(self._check_particles(particles), ids)   # (C, P, K)
+        self.counters.part += penalty.shape[1] * len(ids)
+        return -(penalty.sum(axis=0, dtype=np.float64) / self.config.sharpness)
+
+    def parts(self, particles: np.ndarray, parts: object) -> np.ndarray:
+        """Per-part likelihoods ``(P, K)``: ``prod_cameras exp(-(1 - M) R / s)``."""
+        return np.exp(self.log_parts(particles, parts))
+
+    def log_partition(self, particles: np.ndarray, partition: str) -> np.ndarray:
+        """``log lambda_x`` of partition ``partition`` (its parts, all cameras): ``(P,)``."""
+        if partition not in PARTITION_PARTS:
+            raise KeyError(f"unknown partition {partition!r}; known: {tuple(PARTITION_PARTS)}")
+        out = self.log_parts(particles, PARTITION_PARTS[partition]).sum(axis=1)
+        self.counters.partition += out.shape[0]
+        return out
+
+    def partition(self, particles: np.ndarray, partition: str) -> np.ndarray:
+        """Partition likelihood ``lambda_x (P,)``: product over its parts and all cameras."""
+        return np.exp(self.log_partition(particles, partition))
+
+    def cue_terms(self, particles: np.ndarray, parts: object) -> CueTerms:
+        """Per-cue relevances and matches of ``parts`` in every camera (for confidence).
+
+        Not counted as evaluations (a diagnostic of the same numbers the likelihood uses).
+        """
+        terms = self._terms(self._check_particles(particles), part_ids(parts))
+        relevance, match = {}, {}
+        for cue, (r, miss) in terms.items():
+            relevance[cue] = r.astype(np.float64)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                match[cue] = np.where(r > 0, 1 - miss / np.where(r > 0, r, 1), np.nan)
+        return CueTerms(relevance, match)
+
+    def log_global(self, particles: np.ndarray) -> np.ndarray:
+        """``log G`` of whole particles ``(P,)``: ``-sum_cameras (miss / on) / scale``."""
+        ratio = self.miss_ratios(particles)
+        return -(ratio.sum(axis=0) / self.config.global_scale)
+
+    def global_(self, particles: np.ndarray) -> np.ndarray:
+        """Global likelihood ``G (P,)`` (hppf.md section 5), product over the cameras."""
+        return np.exp(self.log_global(particles))
+
+    def miss_ratios(self, particles: np.ndarray) -> np.ndarray:
+        """``count_miss / count_on`` per camera and particle, ``(C, P)`` float64."""
+        cfg = self.config
+        maps = self._require_maps()
+        geo = self._geometry_of(self._check_particles(particles))
+        with self.timing("global"):
+            F, A, I = alignment.counts(  # noqa: E741
+                geo.fp, [m.foreground for m in maps], [m.integral for m in maps],
+                cfg.global_samples_along, cfg.global_samples_across, cfg.bbox_growth)
+            ratio = alignment.miss_ratio(F, A, I)
+        self.counters.body += ratio.shape[1]
+        return ratio
+
+    # -- internals ------------------------------------------------------------------------
+    def _require_maps(self) -> list[_Maps]:
+        if self._maps is None:
+            raise LikelihoodError("no observations: call set_observations(...) first")
+        return self._maps
+
+    def _check_particles(self, particles: np.ndarray) -> np.ndarray:
+        p = check_params(particles, "particles")
+        if p.ndim != 2:
+            raise LikelihoodError(f"particles: expected shape (P, 24), got {p.shape}")
+        return p
+
+    def _geometry_of(self, particles: np.ndarray) -> _Geometry:
+        """Forward kinematics and footprints, cached for the last particle array."""
+        geo = self._geometry
+        if (geo is not None and geo.particles.shape == particles.shape
+                and np.array_equal(geo.particles, particles)):
+            return geo
+        with self.timing("geometry"):
+            pose = forward_kinematics(particles.astype(self.dtype), self.shape)
+            fp = footprints(pose, self.shape, self.cameras)
+        self._geometry = _Geometry(np.array(particles, copy=True), pose, fp)
+        return self._geometry
+
+    def _points(self, geo: _Geometry, ids: np.ndarray) -> _Points:
+        """World and image measurement points of parts ``ids`` in every camera."""
+        rot = geo.pose.rotations[:, ids]                    # (P, K, 3, 3)
+        org = geo.pose.origins[:, ids]                      # (P, K, 3)
+        local = self._local[ids]                            # (K, 3, N)
+        normals = self._normals[ids]                        # (K, 3, No)
+        # R @ x per component: 3 multiply-adds on (P, K, N) arrays (no small-matrix BLAS)
+        world = np.empty(rot.shape[:2] + local.shape[2:] + (3,), self.dtype)   # (P, K, N, 3)
+        ring = []
+        for i in range(3):
+            r0, r1, r2 = (rot[:, :, i, j, None] for j in range(3))
+            comp = r0 * local[:, 0]
+            comp += r1 * local[:, 1]
+            comp += r2 * local[:, 2]
+            comp += org[:, :, i, None]
+            world[..., i] = comp
+            ring.append(comp[..., self.n_interior:])
+            nrm = r0 * normals[:, 0]
+            nrm += r1 * normals[:, 1]
+            nrm += r2 * normals[:, 2]
+            ring.append(nrm)
+        proj = [cam.project(world) for cam in self.cameras]
+        return _Points(
+            uv=np.stack([q[0] for q in proj]),
+            valid=np.stack([q[1] for q in proj]),
+            ring=tuple(ring[0::2]),
+            ring_normals=tuple(ring[1::2]),
+        )
+
+    def _terms(self, particles: np.ndarray, ids: np.ndarray
+               ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """``{cue: (r, r (1 - m))}`` of the enabled cues, each ``(C, P, K)``."""
+        cfg = self.config
+        maps = self._require_maps()
+        if cfg.colour and self._reference is None:
+            raise LikelihoodError("likelihood.colour is on but no reference colours were taken: "
+                                  "call set_reference_colours(initial_pose) first")
+        geo = self._geometry_of(particles)
+        ni = self.n_interior
+        with self.timing("points"):
+            pts = self._points(geo, ids)
+        with self.timing("occlusion"):
+            visible = ~covered(geo.fp, ids, pts.uv[..., 0], pts.uv[..., 1])
+        with self.timing("sample"):
+            fg, edge, labels = [], [], []
+            for c, m in enumerate(maps):
+                flat, inside = pixel_index(pts.uv[c], m.shape, pts.valid[c])
+                if cfg.silhouette or cfg.colour:
+                    fg.append(take(m.foreground_map, flat[..., :ni], inside[..., :ni]))
+                if cfg.edges:
+                    edge.append(take(m.edge_map, flat[..., ni:], inside[..., ni:]))
+                if cfg.colour:
+                    labels.append(take(m.colour, flat[..., :ni], inside[..., :ni], fill=NO_LABEL))
+        terms = {}
+        vis_in = visible[..., :ni]
+        with self.timing("cues"):
+            if cfg.silhouette or cfg.colour:
+                r_s, miss_s = silhouette_terms(np.stack(fg), vis_in)
+                if cfg.silhouette:
+                    terms["silhouette"] = (r_s, miss_s)
+            if cfg.edges:
+                weight = contour_weights(pts.ring_normals, pts.ring, self._centres,
+                                         cfg.contour_tolerance)
+                terms["edge"] = edge_terms(np.stack(edge), visible[..., ni:], weight)
+            if cfg.colour:
+                match = colour_match(np.stack(labels), vis_in, self._reference[:, None, ids],
+                                     maps[0].n_bins).astype(self.dtype)
+                r_c = r_s * self._reference_ok[:, None, ids]
+                terms["colour"] = (r_c, r_c * (1 - match))
+        return terms
+
+    def _penalties(self, particles: np.ndarray, ids: np.ndarray) -> np.ndarray:
+        """``(1 - M) R = mean_cues r (1 - m)`` per camera, particle and part: ``(C, P, K)``."""
+        terms = self._terms(particles, ids)
+        total = sum(miss for _, miss in terms.values())
+        return total / len(terms)

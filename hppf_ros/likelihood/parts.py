@@ -1,0 +1,145 @@
+"""Per-part cue terms: silhouette, edge and colour matches with their relevances.
+
+For one part seen by one camera (hppf.md section 5, the paper's section 4.1), each cue
+``k`` gives a relevance ``r_k`` (the share of the cue's measurement points that no nearer
+part hides) and a match ``m_k`` over the visible points:
+
+* silhouette: interior points; ``m`` = mean foreground map value (1 inside the
+  silhouette) over the visible ones;
+* edge: the part's surface-ring points that lie on its outline in this camera, each
+  weighted by ``clip(1 - |normal . ray| / tolerance, 0, 1)`` (1 on the contour generator,
+  0 from ``tolerance`` on): ``r`` = visible share of the weight, ``m`` = weighted mean edge
+  proximity over the visible ones;
+* colour: ``r`` = the silhouette relevance (same points); ``m = 1 - d_B`` with ``d_B`` the
+  Bhattacharyya distance between the histogram of colour bins at the visible interior
+  points and the part's reference histogram for that camera (taken at initialisation).
+
+Combination (project reading of the damaged equation 9): the cues count equally, the
+relevance is their mean ``R = mean_k r_k`` and the match their relevance-weighted mean
+``M = sum_k r_k m_k / sum_k r_k``, so a cue with no visible points (undefined match) drops
+out instead of counting as a miss. Then ``(1 - M) R = mean_k r_k (1 - m_k)``, which is what
+is computed (no division, no 0/0), and ``lambda = exp(-(1 - M) R / s)``. With equal
+relevances this is exactly the paper's equal-weight ``M`` and ``R``.
+
+Measurement points outside the image count as visible and unmatched: a pose that moves a
+part out of view must not escape its penalty that way.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hppf_ros.model.params import PARTITIONS
+from hppf_ros.model.shape import N_PARTS, PART_NAMES, PART_PARTITION
+
+#: The parts each filter partition is scored by, from the model's part-to-partition map:
+#: torso -> torso; head -> head; each arm -> its upper and lower arm; each leg -> its
+#: thigh and shin. Every part belongs to exactly one partition, so the partition
+#: likelihoods of a level are independent observations, as the per-partition resampling
+#: assumes. (The torso partition's parameters also move every other part, but at level 1
+#: the limbs are still at the previous frame's values: scoring them would blame the torso
+#: for the limbs' motion.)
+PARTITION_PARTS: dict[str, np.ndarray] = {
+    name: np.flatnonzero(np.array(PART_PARTITION) == name) for name in PARTITIONS
+}
+for _v in PARTITION_PARTS.values():
+    _v.setflags(write=False)
+assert sorted(np.concatenate(list(PARTITION_PARTS.values()))) == list(range(N_PARTS))
+
+
+def part_ids(parts: object) -> np.ndarray:
+    """Part indices ``(K,)`` from names or indices, checked (clear error for unknown ones)."""
+    items = [parts] if isinstance(parts, str | int | np.integer) else list(parts)  # type: ignore[call-overload]
+    out = []
+    for item in items:
+        if isinstance(item, str):
+            if item not in PART_NAMES:
+                raise KeyError(f"unknown body part {item!r}; known: {PART_NAMES}")
+            out.append(PART_NAMES.index(item))
+        else:
+            k = int(item)
+            if not 0 <= k < N_PARTS:
+                raise KeyError(f"body part index {k} out of range 0..{N_PARTS - 1}")
+            out.append(k)
+    if not out:
+        raise ValueError("no body parts given")
+    return np.array(out, dtype=np.intp)
+
+
+def contour_weights(normals: tuple[np.ndarray, ...], points: tuple[np.ndarray, ...],
+                    camera_centres: list[np.ndarray], tolerance: float) -> np.ndarray:
+    """Outline weight of surface points in each camera: ``(C, ...)`` in [0, 1].
+
+    ``normals`` and ``points`` are world components ``(x, y, z)`` of ``(...)`` arrays
+    (unit outward normals, metres); ``camera_centres`` ``C`` arrays ``(3,)``. A point is
+    on the part's outline when its normal is perpendicular to the viewing ray.
+    """
+    dt = points[0].dtype
+    centres = np.stack(camera_centres).astype(dt).reshape((-1, 3) + (1,) * points[0].ndim)
+    ray = [points[i][None] - centres[:, i] for i in range(3)]
+    dot = ray[0] * normals[0]
+    dot += ray[1] * normals[1]
+    dot += ray[2] * normals[2]
+    norm2 = ray[0] * ray[0]
+    norm2 += ray[1] * ray[1]
+    norm2 += ray[2] * ray[2]
+    w = np.abs(dot, out=dot)
+    w /= np.sqrt(norm2, out=norm2)
+    w *= dt.type(-1 / tolerance)
+    w += 1
+    return np.maximum(w, 0, out=w)
+
+
+def silhouette_terms(foreground: np.ndarray, visible: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``(r, r (1 - m))`` over the last axis of interior-point foreground values."""
+    n = foreground.shape[-1]
+    r = visible.sum(-1, dtype=foreground.dtype) / n
+    miss = (visible * (1 - foreground)).sum(-1) / n
+    return r, miss
+
+
+def edge_terms(edge: np.ndarray, visible: np.ndarray, weight: np.ndarray
+               ) -> tuple[np.ndarray, ...]:
+    """``(r, r (1 - m))`` over the last axis of ring-point edge proximities and weights."""
+    total = weight.sum(-1)
+    seen = weight * visible
+    safe = np.where(total > 0, total, 1)
+    r = seen.sum(-1) / safe
+    miss = (seen * (1 - edge)).sum(-1) / safe
+    return r, miss
+
+
+def colour_match(labels: np.ndarray, counted: np.ndarray, reference: np.ndarray,
+                 n_bins: int) -> np.ndarray:
+    """``1 - d_B`` between the label histograms of rows of points and reference histograms.
+
+    ``labels (R..., N)`` colour bin labels, ``counted (R..., N)`` which points count,
+    ``reference (R..., n_bins)`` (broadcast over the leading axes) the normalised reference
+    of each row. Returns ``(R...)`` float64; a row with no counted point has match 0.
+
+    The same number as ``1 - bhattacharyya_distance(histograms(labels, n_bins, counted),
+    reference)`` from :mod:`hppf_ros.observe.colour` (the tests check it to 1e-12), computed
+    without the dense ``(rows, n_bins)`` histograms, which cost ten times more than the
+    rest of a partition evaluation: with ``n`` counted points in a row and ``n_b`` of them
+    in bin ``b``, ``BC = sum_b sqrt(n_b / n * r_b) = sum_points sqrt(r_b / (n n_b))``, and
+    ``n_b`` per point is one ``bincount`` over row-offset labels read back at the points.
+    """
+    lead = labels.shape[:-1]
+    n_pts = labels.shape[-1]
+    rows = int(np.prod(lead, dtype=np.int64))
+    lab = labels.reshape(rows, n_pts).astype(np.intp)
+    keep = counted.reshape(rows, n_pts) & (lab >= 0) & (lab < n_bins)
+    lab[~keep] = 0
+    key = lab + (np.arange(rows, dtype=np.intp) * n_bins)[:, None]
+    n_b = np.bincount(key[keep], minlength=rows * n_bins)[key]
+    n = keep.sum(-1, keepdims=True)
+    # each row's reference histogram, read at the points without broadcasting the
+    # reference to (rows, n_bins): row index into the (small) reference table
+    ref = np.asarray(reference, dtype=np.float64)
+    ref_rows = np.arange(int(np.prod(ref.shape[:-1], dtype=np.int64))).reshape(ref.shape[:-1])
+    ref_rows = np.broadcast_to(ref_rows, lead).reshape(rows, 1)
+    r_b = ref.reshape(-1).take(ref_rows * n_bins + lab)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        term = np.sqrt(r_b / (n * n_b))
+    bc = np.where(keep, term, 0.0).sum(-1)
+    return (1 - np.sqrt(np.clip(1 - bc, 0.0, 1.0))).reshape(lead)
