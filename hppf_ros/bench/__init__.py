@@ -1,0 +1,12 @@
+"""Benchmarks: speed (``hppf bench speed``), accuracy (``hppf bench accuracy``) and reports.
+
+* :mod:`.machine`: the facts of the machine a number was measured on;
+* :mod:`.speed`: per-configuration timing in a subprocess each (so peak memory is per
+  configuration), with a baseline measured in the same run and the paper's 13 s/frame;
+* :mod:`.accuracy`: the paper's experiments (motion model, particles, cameras, sequences)
+  on synthetic sequences from shipped CMU clips, HPPF vs APF vs SIR at equal budgets;
+* :mod:`.report`: Markdown tables laid out like the paper's and PNG plots (matplotlib Agg).
+
+Nothing here is imported by the core; the benchmarks drive the same ``Tracker`` the node
+and ``hppf track`` drive.
+"""

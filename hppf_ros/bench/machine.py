@@ -1,0 +1,108 @@
+"""Facts about the machine a benchmark ran on, recorded next to every timing.
+
+A millisecond figure means nothing without the CPU, the core count, the BLAS and its
+thread count: a number measured on 2 shared cores is not one measured on 16. Everything
+here is read from the running interpreter and ``/proc`` (no extra dependency; ``psutil``
+is not installed), and every field degrades to ``None`` rather than failing.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import resource
+import sys
+from pathlib import Path
+from typing import Any
+
+
+def _cpu_model() -> str | None:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or None
+
+
+def _ram_mb() -> float | None:
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemTotal:"):
+                return round(int(line.split()[1]) / 1024.0, 1)
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def _version(module: str) -> str | None:
+    try:
+        mod = __import__(module)
+    except ImportError:
+        return None
+    return str(getattr(mod, "__version__", None))
+
+
+def blas_info() -> list[dict[str, Any]]:
+    """Thread pools numpy/OpenCV use (threadpoolctl), e.g. OpenBLAS with its thread count."""
+    import numpy  # noqa: F401  (loads the BLAS so threadpoolctl can see it)
+
+    try:
+        from threadpoolctl import threadpool_info
+    except ImportError:
+        return []
+    keep = ("user_api", "internal_api", "version", "num_threads", "threading_layer",
+            "architecture")
+    return [{k: pool.get(k) for k in keep if k in pool} for pool in threadpool_info()]
+
+
+def peak_rss_mb() -> float:
+    """Peak resident set size of this process so far, in MB (``ru_maxrss`` is KiB on Linux)."""
+    kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    scale = 1.0 / (1024.0 * 1024.0) if sys.platform == "darwin" else 1.0 / 1024.0
+    return round(kib * scale, 1)
+
+
+def machine_info() -> dict[str, Any]:
+    """JSON-ready description of the machine and the numerical stack."""
+    try:
+        available = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        available = os.cpu_count()
+    cv2_version = None
+    try:
+        import cv2
+
+        cv2_version = cv2.__version__
+        cv2_threads: int | None = int(cv2.getNumThreads())
+    except ImportError:
+        cv2_threads = None
+    return {
+        "cpu_model": _cpu_model(),
+        "cpu_count": os.cpu_count(),
+        "cpus_available": available,
+        "load_average": [round(x, 2) for x in os.getloadavg()] if hasattr(os, "getloadavg")
+        else None,
+        "ram_mb": _ram_mb(),
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "numpy": _version("numpy"),
+        "scipy": _version("scipy"),
+        "opencv": cv2_version,
+        "opencv_threads": cv2_threads,
+        "blas": blas_info(),
+    }
+
+
+def describe(info: dict[str, Any]) -> str:
+    """One line for a report: CPU, cores, RAM, Python/numpy/OpenCV, BLAS."""
+    blas = ", ".join(f"{b.get('internal_api')} {b.get('version')} x{b.get('num_threads')}"
+                     for b in info.get("blas") or []) or "unknown BLAS"
+    ram = info.get("ram_mb")
+    ram_txt = f"{ram / 1024:.1f} GB RAM" if ram else "RAM unknown"
+    load = info.get("load_average")
+    load_txt = f", load {load[0]:.1f}" if load else ""
+    return (f"{info.get('cpu_model')} ({info.get('cpus_available')} of "
+            f"{info.get('cpu_count')} CPUs{load_txt}), {ram_txt}; Python {info.get('python')}, "
+            f"numpy {info.get('numpy')}, OpenCV {info.get('opencv')}; {blas}")

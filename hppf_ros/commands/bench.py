@@ -1,0 +1,132 @@
+"""``hppf bench speed|accuracy``: timing and accuracy benchmarks of the real tracker.
+
+``hppf bench speed --particles 100,200,500,1000 --cameras 1,2,3,4 --json speed.json``
+times each configuration in its own process on the default synthetic sequence and
+compares with a baseline measured in the same run and with the paper (13 s per frame).
+
+``hppf bench accuracy [--quick] --json accuracy.json --report DIR`` reproduces the paper's
+tables 1-4 on synthetic sequences (resumable: runs are journalled in ``--out``).
+See ``hppf_ros.bench.speed`` and ``hppf_ros.bench.accuracy`` for what is measured.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+
+def _int_list(text: str) -> list[int]:
+    try:
+        values = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated integers, got {text!r}") from None
+    if not values or min(values) < 1:
+        raise argparse.ArgumentTypeError(f"expected positive integers, got {text!r}")
+    return values
+
+
+def _str_list(text: str) -> list[str]:
+    return [v.strip() for v in text.split(",") if v.strip()]
+
+
+def register(subparsers: Any) -> None:
+    """Add ``bench`` with its ``speed`` and ``accuracy`` subcommands."""
+    p = subparsers.add_parser("bench", help="speed and accuracy benchmarks",
+                              description=__doc__,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="bench", metavar="BENCH", required=True)
+
+    s = sub.add_parser("speed", help="milliseconds per frame per configuration")
+    s.add_argument("--particles", type=_int_list, default=[100, 200, 500, 1000],
+                   help="comma-separated particle counts (default 100,200,500,1000)")
+    s.add_argument("--cameras", type=_int_list, default=[1, 2, 3, 4],
+                   help="comma-separated camera counts, first N of C1..C4 (default 1,2,3,4)")
+    s.add_argument("--algorithm", type=_str_list, default=["hppf"],
+                   help="comma-separated filters: hppf, apf, sir (default hppf)")
+    s.add_argument("--frames", type=int, default=20,
+                   help="tracked frames per configuration (default 20)")
+    s.add_argument("--baseline-frames", type=int, default=3,
+                   help="frames of the unbatched baseline (default 3)")
+    s.add_argument("--no-baseline", action="store_true", help="skip the baseline")
+    s.add_argument("--in-process", action="store_true",
+                   help="no subprocess per configuration (peak memory is then cumulative)")
+    s.add_argument("--json", type=Path, default=None, help="write the results here")
+    s.add_argument("--markdown", type=Path, default=None, help="write a Markdown table here")
+    s.set_defaults(func=run_speed)
+
+    a = sub.add_parser("accuracy", help="the paper's experiments on synthetic sequences")
+    a.add_argument("--quick", action="store_true",
+                   help="small regression subset (one clip, 10 frames, one seed)")
+    a.add_argument("--seeds", type=int, default=3, help="seeds per cell (default 3)")
+    a.add_argument("--frames", type=int, default=None,
+                   help="tracked frames per run (default: whole sequences)")
+    a.add_argument("--only", type=_str_list, default=None,
+                   help="comma-separated experiments: motion, particles, cameras, sequences")
+    a.add_argument("--out", type=Path, default=None,
+                   help="folder journalling finished runs (runs.jsonl): rerun to resume")
+    a.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
+    a.add_argument("--json", type=Path, default=None, help="write the results here")
+    a.add_argument("--report", type=Path, default=None,
+                   help="write Markdown tables and PNG plots into this folder")
+    a.set_defaults(func=run_accuracy)
+
+
+def run_speed(args: argparse.Namespace) -> int:
+    """Run the speed bench, print the table, write JSON/Markdown."""
+    from hppf_ros.bench import report, speed
+    from hppf_ros.filters import ALGORITHMS
+
+    bad = [a for a in args.algorithm if a not in ALGORITHMS]
+    if bad or args.frames < 1:
+        print(f"hppf bench speed: error: algorithms must be in {ALGORITHMS} and --frames "
+              f">= 1 (got {args.algorithm}, {args.frames})", file=sys.stderr)
+        return 2
+    result = speed.run_speed(args.particles, args.cameras, args.algorithm, args.frames,
+                             baseline_frames=args.baseline_frames,
+                             with_baseline=not args.no_baseline,
+                             isolate=not args.in_process,
+                             log=lambda m: print(m, file=sys.stderr))
+    print(report.speed_text_table(result))
+    for name, t in result["targets"].items():
+        print(f"target {name}: {t['measured']} vs {t['target']}: "
+              f"{'not measured' if t['met'] is None else ('met' if t['met'] else 'NOT met')}")
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=1) + "\n")
+    if args.markdown:
+        args.markdown.write_text(report.speed_markdown(result))
+    return 0
+
+
+def run_accuracy(args: argparse.Namespace) -> int:
+    """Run (or resume) the accuracy bench; print the goals; write JSON and the report."""
+    from hppf_ros.bench import accuracy
+
+    plan = accuracy.quick_plan() if args.quick else accuracy.full_plan(args.seeds, args.frames)
+    if args.only:
+        unknown = set(args.only) - set(plan.experiments)
+        if unknown:
+            print(f"hppf bench accuracy: error: unknown experiments {sorted(unknown)}; "
+                  f"expected {list(plan.experiments)}", file=sys.stderr)
+            return 2
+        plan.experiments = {k: v for k, v in plan.experiments.items() if k in args.only}
+    result = accuracy.run_accuracy(plan, args.out, jobs=max(1, args.jobs),
+                                   log=lambda m: print(m, file=sys.stderr, flush=True))
+    for c in result["aggregate"]:
+        print(f"{c['experiment']:9s} {c['sequence']:8s} {c['camera_set']:11s} "
+              f"{c['algorithm']:4s} B{c['budget_particles']:<5d} P{c['particles']:<5d} "
+              f"C{c['clusters']:<3d} D{c['length']:<2d} 3D {c['abs_mean']} ± {c['abs_std']} mm "
+              f"(rel {c['rel_mean']}), 2D {c['px_mean']} px, >100 mm: {c['frames_over_100mm']}")
+    for g in result["goals"]:
+        print(f"goal: {g['goal']}: {g['reached']} (target {g['target']}) "
+              f"{'met' if g['met'] else 'NOT met, gap ' + str(g['gap'])}")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(result, indent=1) + "\n")
+    if args.report:
+        for path in accuracy.write_report(result, args.report):
+            print(f"wrote {path}", file=sys.stderr)
+    return 0

@@ -1,0 +1,120 @@
+"""hppf bench speed: the JSON document of a tiny real run, the baseline wrapper, targets.
+
+Timings are printed, never asserted (they depend on the machine and its load).
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from hppf_ros.bench import report, speed
+from hppf_ros.bench.run import open_sequence, track, tracking_frames
+from hppf_ros.cli import main
+from hppf_ros.config import TrackerConfig
+from hppf_ros.data.synth.cache import default_sequence
+from hppf_ros.estimate import TIMING_STAGES
+
+
+@pytest.fixture(scope="module")
+def tiny_result():
+    # real subprocesses: one configuration and the unbatched baseline, two frames each
+    return speed.run_speed([12], [1], ["hppf"], frames=2, baseline_frames=1,
+                           log=lambda m: None)
+
+
+def test_speed_json_shape(tiny_result):
+    r = tiny_result
+    assert set(r) == {"machine", "results", "baseline", "paper", "targets"}
+    assert r["machine"]["cpu_count"] >= 1 and r["machine"]["numpy"] == np.__version__
+    (row,) = r["results"]
+    assert (row["particles"], row["cameras"], row["algorithm"]) == (12, 1, "hppf")
+    assert row["frames"] == 2 and row["frames_timed"] == 2
+    assert set(row["stages_ms"]) == set(TIMING_STAGES)
+    for stage in TIMING_STAGES:
+        st = row["stages_ms"][stage]
+        assert 0 <= st["median"] <= st["p95"] + 1e-9
+    assert row["stages_ms"]["total"]["median"] == pytest.approx(row["median_ms"])
+    # the stages add up to (at most) the total
+    parts = sum(row["stages_ms"][s]["mean"] for s in TIMING_STAGES if s != "total")
+    assert parts <= row["stages_ms"]["total"]["mean"] * 1.01
+    # HPPF at 12 particles: 10 parts x 12 particles + the tracker's own 10 per frame
+    assert row["evaluations_per_frame"] == {"part": 130.0, "body": 13.0}
+    assert row["evaluations_per_s"] > 0 and row["peak_rss_mb"] > 50
+    base = r["baseline"]
+    assert base["unbatched"] and (base["particles"], base["cameras"]) == (200, 4)
+    assert base["frames"] == 1
+    assert r["paper"]["ms_per_frame_200x4"] == 13000.0
+    # 200 x 4 and 1000 x 4 were not measured: reported as such, not as met
+    assert r["targets"]["median_ms_200x4"]["met"] is None
+    assert r["targets"]["median_ms_1000x4"]["met"] is None
+    assert r["targets"]["peak_rss_mb"]["measured"] == row["peak_rss_mb"]
+    assert r["targets"]["peak_rss_mb"]["met"] is True
+    json.dumps(r)   # JSON-ready
+    print(report.speed_text_table(r))
+    print(f"baseline 200x4 unbatched: {base['median_ms']:.0f} ms/frame")
+
+
+def test_ratios_and_targets_from_results():
+    stages = {s: {"median": 10.0, "p95": 12.0, "mean": 10.0} for s in TIMING_STAGES}
+    results = [
+        {"particles": 200, "cameras": 4, "algorithm": "hppf", "median_ms": 40.0,
+         "stages_ms": stages, "peak_rss_mb": 300.0},
+        {"particles": 1000, "cameras": 4, "algorithm": "hppf", "median_ms": 250.0,
+         "stages_ms": stages, "peak_rss_mb": 1600.0},
+    ]
+    base_stages = dict(stages, likelihood={"median": 400.0, "p95": 400.0, "mean": 400.0})
+    baseline = {"particles": 200, "cameras": 4, "algorithm": "hppf", "median_ms": 800.0,
+                "stages_ms": base_stages}
+    speed.add_ratios(results, baseline)
+    assert results[0]["speedup_vs_baseline"] == 20.0
+    assert results[0]["likelihood_speedup_vs_baseline"] == 40.0
+    assert "speedup_vs_baseline" not in results[1]
+    assert results[0]["speedup_vs_paper"] == 325.0          # 13 s / 40 ms
+    assert results[1]["paper_ms"] == 65000.0
+    t = speed.targets(results)
+    assert t["median_ms_200x4"] == {"target": 50.0, "measured": 40.0, "met": True}
+    assert t["median_ms_1000x4"]["met"] is False
+    assert t["peak_rss_mb"]["measured"] == 1600.0 and t["peak_rss_mb"]["met"] is False
+    md = report.speed_markdown({"machine": {}, "results": [
+        dict(r, p95_ms=50.0, evaluations_per_s=1.0) for r in results], "baseline": None,
+        "targets": t})
+    assert "| hppf | 200 | 4 | 40.0 | 50.0 |" in md
+    assert "**not met**" in md and "**met**" in md
+
+
+def test_unbatched_likelihood_gives_the_batched_numbers():
+    seq = open_sequence(default_sequence(), cameras=["C1", "C2"])
+    frames = tracking_frames(seq, 1)
+    captured = {}
+    track(seq, TrackerConfig(particles=8), frames,
+          prepare=lambda t: captured.setdefault("lik", t.filter.likelihood))
+    lik = captured["lik"]
+    rng = np.random.default_rng(3)
+    particles = np.repeat(lik_pose(seq, frames)[None], 6, axis=0)
+    particles[:, 3:] += rng.normal(0, 0.05, (6, particles.shape[1] - 3))
+    slow = speed.UnbatchedLikelihood(lik)
+    for name in ("log_global", "log_parts"):
+        args = (particles,) if name == "log_global" else (particles, np.arange(10))
+        fast_v = np.asarray(getattr(lik, name)(*args))
+        slow_v = np.asarray(getattr(slow, name)(*args))
+        assert slow_v.shape == fast_v.shape
+        np.testing.assert_allclose(slow_v, fast_v, rtol=1e-4, atol=1e-4)
+    # the particles differ, so the per-particle values differ: the comparison is not trivial
+    assert np.ptp(np.asarray(lik.log_global(particles))) > 0
+
+
+def lik_pose(seq, frames):
+    from hppf_ros.model.fit import fit_pose, fit_shape
+
+    gt = seq.frame_set(frames[0]).ground_truth
+    return fit_pose(gt, fit_shape(gt[None]))
+
+
+def test_cli_rejects_bad_lists(capsys):
+    with pytest.raises(SystemExit):
+        main(["bench", "speed", "--particles", "100,x"])
+    assert "comma-separated integers" in capsys.readouterr().err
+    assert main(["bench", "speed", "--algorithm", "pf", "--frames", "1"]) == 2
