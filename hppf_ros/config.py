@@ -97,7 +97,11 @@ class FilterConfig:
     """The filters' schedule and estimate (see ``hppf_ros.filters``).
 
     ``survival``: fraction of particles (best by weight) allowed to survive a resampling,
-    the paper's 80 %. ``nudge_scale``: the last partition of levels 2 and 3 also diffuses the
+    the paper's 80 %. ``velocity_gain``: every particle's root x, y and body yaw first move by
+    this fraction of the last estimated frame-to-frame change (constant velocity; 0 = the
+    paper's pure diffusion). ``level1_global``: level 1 (torso/global) is also weighed by the
+    global likelihood G (the torso alone says little about where the body is; costs P more
+    body evaluations). ``nudge_scale``: the last partition of levels 2 and 3 also diffuses the
     level-1 parameters by this fraction of their motion diffusion. ``global_weight``:
     ``"global"`` weighs the global evaluation by pi(p) G(p) only (the paper),
     ``"global_parts"`` also by the partition likelihoods each particle carries from its
@@ -110,14 +114,16 @@ class FilterConfig:
     """
 
     survival: float = 0.8
+    velocity_gain: float = 0.0
     nudge_scale: float = 0.25
+    level1_global: bool = False
     global_weight: str = "global_parts"
     estimate_radius_m: float = 0.05
     apf_layers: int = 5
     apf_survival_target: float = 0.5
     apf_beta_max: float = 64.0
     apf_diffusion_decay: float = 0.5
-    lost_confidence: float = 0.2
+    lost_confidence: float = 0.1
     lost_frames: int = 5
 
 

@@ -26,9 +26,9 @@ class Estimate:
       world) by forward kinematics of ``params``;
     * ``part_confidence (10,)`` each part's likelihood lambda_i at the estimate (product over
       cameras, in [0, 1]; ``hppf_ros.model.shape.PART_NAMES`` order);
-    * ``confidence`` in [0, 1]: the global likelihood G of the estimate times the geometric
-      mean of its part likelihoods (see ``hppf_ros.tracker``: G alone is 1 on an empty
-      view), what track loss is decided on;
+    * ``confidence`` in [0, 1]: the global likelihood G of the estimate (per camera) times
+      the share of its skeleton on the foreground (see ``hppf_ros.tracker``: G alone is 1
+      on an empty view), what track loss is decided on;
     * ``action_primitives``: per BFV name, the id of the action primitive cluster the
       estimate matches (empty without a motion model or before D frames of history);
     * ``timings_ms``: per :data:`TIMING_STAGES`; ``evaluations``: ``{"part", "body"}``

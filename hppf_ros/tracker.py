@@ -17,9 +17,13 @@ cameras, in the same order, as at initialisation.
 
 Confidence and track loss: the paper's global likelihood ``G = exp(-(miss/on)/0.25)``
 measures how much of the *foreground* the model fails to explain, so it is 1 when the
-subject has left every view (nothing to miss). The tracker's confidence is therefore ``G``
-of the estimate times the geometric mean of its ten part likelihoods (how well the parts
-are supported by silhouette, edges and colour). When it stays below
+subject has left every view (nothing to miss), and the part likelihoods are not much
+lower on an empty view either (the room's own edges and colours still "support" a pose:
+measured 0.07-0.10 on empty views against 0.08-0.16 while tracking). The tracker's
+confidence is therefore ``G`` of the estimate, per camera (its C-th root, G being a product
+over the C cameras), times the *foreground support*: the share of points along the
+estimate's bones (joints and bone midpoints, every camera) that land on the foreground
+mask. An empty view gives 0. When it stays below
 ``filter.lost_confidence`` for ``filter.lost_frames`` consecutive frame sets the estimate
 is flagged ``lost``; the caller decides how to :meth:`Tracker.reinitialise`.
 
@@ -41,17 +45,18 @@ from hppf_ros.estimate import Estimate
 from hppf_ros.filters import make_filter
 from hppf_ros.filters.base import ALL_PARTS, FILTER_STAGES, ParticleFilter
 from hppf_ros.frame import FrameSet
-from hppf_ros.joints import N_JOINTS
+from hppf_ros.joints import BONES, N_JOINTS
 from hppf_ros.likelihood import BodyLikelihood
 from hppf_ros.model.fit import fit_pose, fit_shape
 from hppf_ros.model.kinematics import joint_positions
 from hppf_ros.model.params import N_PARAMS, check_params
 from hppf_ros.model.shape import BodyShape
 from hppf_ros.motion import ActionPrimitiveModel, MotionModel
-from hppf_ros.observe import Observer, observe_frame_set
+from hppf_ros.observe import Observation, Observer, observe_frame_set, sample
 
 #: Previous estimates kept for the motion model (more than any useful AP length D).
 HISTORY_LENGTH = 32
+_BONES = np.array(BONES)
 
 
 class TrackerError(RuntimeError):
@@ -79,6 +84,7 @@ class Tracker:
         self.filter: ParticleFilter | None = None
         self.history: list[np.ndarray] = []
         self.low_confidence_frames = 0
+        self._observations: list[Observation] = []
 
     # -- set-up ------------------------------------------------------------------------
 
@@ -130,7 +136,8 @@ class Tracker:
         self.likelihood = BodyLikelihood(shape, [v.camera for v in frame_set.views],
                                          self.config.likelihood, self.config.model)
         obs_start = time.perf_counter()
-        self.likelihood.set_observations(observe_frame_set(frame_set, self.observers))
+        self._observations = observe_frame_set(frame_set, self.observers)
+        self.likelihood.set_observations(self._observations)
         observation_ms = (time.perf_counter() - obs_start) * 1e3
         self.likelihood.set_reference_colours(params)
         self.filter = make_filter(self.config.algorithm, self.config.filter, self.likelihood,
@@ -167,6 +174,7 @@ class Tracker:
         start = time.perf_counter()
         observations = observe_frame_set(frame_set, self.observers)
         self.likelihood.set_observations(observations)
+        self._observations = observations
         observation_ms = (time.perf_counter() - start) * 1e3
         history = np.stack(self.history)
         result = self.filter.step(history, self.rng)
@@ -186,7 +194,9 @@ class Tracker:
         evaluations = {"part": evaluations["part"] + len(ALL_PARTS),
                        "body": evaluations["body"] + 1}
         parts = np.exp(log_parts)
-        confidence = float(np.exp(log_glob + log_parts.mean()))
+        joints = joint_positions(single, self.shape)[0]
+        confidence = (float(np.exp(log_glob / len(self.camera_names)))
+                      * self.foreground_support(joints, frame_set))
         if confidence < self.config.filter.lost_confidence:
             self.low_confidence_frames += 1
         else:
@@ -196,11 +206,25 @@ class Tracker:
         return Estimate(
             stamp_ns=int(frame_set.stamp_ns), frame=int(frame_set.frame),
             params=np.asarray(params, dtype=float).copy(),
-            joints15=joint_positions(single, self.shape)[0],
+            joints15=joints,
             part_confidence=parts, confidence=confidence,
             action_primitives=self.action_primitives(params),
             timings_ms=timings, evaluations=evaluations,
             lost=self.low_confidence_frames >= self.config.filter.lost_frames)
+
+    def foreground_support(self, joints15: np.ndarray, frame_set: FrameSet) -> float:
+        """Share of the skeleton's points (joints, bone midpoints) on foreground, all cameras.
+
+        Read from the blurred foreground maps, so a point just off the silhouette counts
+        partly. 0 when no camera sees any foreground under the estimate.
+        """
+        mids = 0.5 * (joints15[_BONES[:, 0]] + joints15[_BONES[:, 1]])
+        points = np.concatenate([joints15, mids])
+        values = []
+        for view, obs in zip(frame_set.views, self._observations, strict=True):
+            uv, ok = view.camera.project(points)
+            values.append(sample(obs.foreground_map, uv, ok))
+        return float(np.clip(np.mean(values), 0.0, 1.0))
 
     def action_primitives(self, params: np.ndarray) -> dict[str, int]:
         """Cluster id the estimate matches, per BFV (empty without a model or history)."""

@@ -32,7 +32,7 @@ import numpy as np
 
 from hppf_ros.config import FilterConfig
 from hppf_ros.model.kinematics import joint_positions
-from hppf_ros.model.params import ANGLE_INDEX, N_PARAMS, check_params, log_prior
+from hppf_ros.model.params import ANGLE_INDEX, N_PARAMS, check_params, index_of, log_prior
 from hppf_ros.model.shape import N_PARTS, BodyShape
 
 ALL_PARTS: np.ndarray = np.arange(N_PARTS)
@@ -165,6 +165,24 @@ def estimate_near_mode(particles: np.ndarray, weights: np.ndarray, shape: BodySh
     return p[best].astype(float) + wc @ offsets, close
 
 
+#: Columns moved by the constant-velocity drift: where the subject goes and faces.
+VELOCITY_INDEX: np.ndarray = index_of("root_x", "root_y", "body_yaw")
+
+
+def drift(particles: np.ndarray, history: np.ndarray | None, gain: float) -> np.ndarray:
+    """Particles moved by ``gain`` x the last estimated change of root x, y and body yaw.
+
+    The paper diffuses the global parameters only; a walking subject then moves about one
+    diffusion sigma per frame (1.3 m/s at 20 fps) and the cloud lags behind. Any steady
+    translation or turn is followed for free this way; diffusion still covers the change.
+    """
+    if gain == 0 or history is None or len(history) < 2:
+        return particles
+    out = particles.copy()
+    out[:, VELOCITY_INDEX] += gain * (history[-1, VELOCITY_INDEX] - history[-2, VELOCITY_INDEX])
+    return out
+
+
 def resample_columns(particles: np.ndarray, source: np.ndarray, columns: np.ndarray,
                      index: np.ndarray) -> None:
     """``particles[:, columns] = source[index][:, columns]`` in place (one partition)."""
@@ -205,6 +223,7 @@ class ParticleFilter:
         """One frame: the filter's schedule on the likelihood's current observations."""
         if self.particles is None:
             raise RuntimeError(f"{self.name}: step() before initialise()")
+        self.particles = drift(self.particles, history, self.config.velocity_gain)
         result = self._step(history, rng)
         self.total = self.total + result.evaluations
         return result

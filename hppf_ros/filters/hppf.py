@@ -55,7 +55,8 @@ PARTS_IN_PARTITION: dict[str, int] = {x: PART_PARTITION.count(x) for x in set(PA
 
 GLOBAL_WEIGHTS = ("global", "global_parts")
 _PARTITION_POS: dict[str, int] = {x: i for i, x in enumerate(PARTITIONS)}
-_TORSO = _PARTITION_POS[LEVEL_PARTITIONS[LEVELS[0]][0]]
+_LEVEL1 = LEVEL_PARTITIONS[LEVELS[0]][0]
+_TORSO = _PARTITION_POS[_LEVEL1]
 
 
 def nudged_columns(level: int) -> np.ndarray:
@@ -84,6 +85,9 @@ class HPPF(ParticleFilter):
         """``(log weight, log likelihood)`` of one partition: prior(columns) x lambda_x."""
         log_lik = np.asarray(self.likelihood.log_partition(particles, partition), float)
         count.part += particles.shape[0] * PARTS_IN_PARTITION[partition]
+        if partition == _LEVEL1 and self.config.level1_global:
+            log_lik = log_lik + np.asarray(self.likelihood.log_global(particles), float)
+            count.body += particles.shape[0]
         log_pr = np.log(np.maximum(partition_prior(particles, partition), 1e-300))
         if extra_columns.size:
             log_pr = log_pr + log_prior(particles, extra_columns)

@@ -1,0 +1,77 @@
+# Default tracker configuration (hppf_ros.config.TrackerConfig) as a ROS 2 params file.
+# Every key of the configuration tree; the node reads the same dotted names, and
+# `hppf track --config` and hppf_ros.config.load_yaml(path, 'hppf_tracker') read this file.
+hppf_tracker:
+  ros__parameters:
+    seed: 0
+    particles: 200
+    algorithm: hppf
+    model:
+      interior_points: 24
+      outline_points: 16
+    observe:
+      edge_threshold: 0.02
+      min_blob_px: 10
+      keep_largest_blob: false
+      bg_risk_cameras:
+      - C1
+      - C2
+      - C3
+      - C4
+      bg_log10_risk:
+      - 80.0
+      - 60.0
+      - 30.0
+      - 80.0
+      bg_default_log10_risk: 0.0
+      adaptive_method: mog2
+      adaptive_history: 100
+      adaptive_threshold: 16.0
+      adaptive_learning_rate: -1.0
+      adaptive_warmup_frames: 10
+      foreground_blur_sigma_px: 2.0
+      edge_distance_scale_px: 3.0
+      colour_space: hsv
+      colour_bins:
+      - 8
+      - 4
+      - 4
+    motion:
+      clusters: 80
+      length: 3
+      apm_path: ''
+      use_apm: true
+      heating: 1.0
+      switching_probability: 0.5
+      difference_probability: 0.5
+      segment_probability: 0.5
+      diffusion_position_m: 0.05
+      diffusion_yaw_rad: 0.05
+      diffusion_spine_rad: 0.05
+      diffusion_head_rad: 0.03
+      diffusion_arm_rad: 0.1
+      diffusion_leg_rad: 0.1
+    filter:
+      survival: 0.8
+      velocity_gain: 0.0
+      nudge_scale: 0.25
+      level1_global: false
+      global_weight: global_parts
+      estimate_radius_m: 0.05
+      apf_layers: 5
+      apf_survival_target: 0.5
+      apf_beta_max: 64.0
+      apf_diffusion_decay: 0.5
+      lost_confidence: 0.1
+      lost_frames: 5
+    likelihood:
+      sharpness: 0.2
+      silhouette: true
+      edges: true
+      colour: true
+      contour_tolerance: 0.5
+      global_scale: 0.25
+      bbox_growth: 0.25
+      global_samples_along: 8
+      global_samples_across: 4
+      dtype: float32
