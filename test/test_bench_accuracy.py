@@ -1,0 +1,112 @@
+"""hppf bench accuracy: the quick regression bound, resuming, plans, budgets and the report.
+
+The quick run is real (walking synthetic sequence, 10 frames, the real tracker). Its HPPF
+error is bounded, not its time.
+"""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import pytest
+
+from hppf_ros.bench import accuracy
+from hppf_ros.cli import main
+
+#: The quick run's HPPF mean 3D error (4 cameras, 200 particles, 10 frames) must stay
+#: below this. Measured 102 mm when this bound was set (2026-12-13); the margin absorbs
+#: seed-level noise, a broken tracker (lost after a few frames) lands far above it.
+QUICK_BOUND_MM = 140.0
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("acc")
+    logs: list[str] = []
+    result = accuracy.run_accuracy(accuracy.quick_plan(), out, log=logs.append)
+    return out, result, logs
+
+
+def test_quick_regression_bound(quick):
+    _out, result, _logs = quick
+    cells = {(c["experiment"], c["algorithm"], c["camera_set"]): c for c in result["aggregate"]}
+    hppf = cells[("particles", "hppf", "C1 C2 C3 C4")]
+    print({k: (c["abs_mean"], c["px_mean"]) for k, c in cells.items()})
+    assert hppf["frames"] == accuracy.QUICK_FRAMES and hppf["n_seeds"] == 1
+    assert hppf["abs_mean"] < QUICK_BOUND_MM
+    # two views lose depth: never better than four (the paper's table 3 direction)
+    assert cells[("cameras", "hppf", "C1 C2")]["abs_mean"] > 0.8 * hppf["abs_mean"]
+    # the APF got the HPPF's budget in particles x layers
+    assert cells[("particles", "apf", "C1 C2 C3 C4")]["particles"] == 40
+    run = next(r for r in result["runs"] if r["algorithm"] == "hppf"
+               and r["camera_set"] == "C1 C2 C3 C4")
+    assert len(run["per_frame_3d_mm"]) == accuracy.QUICK_FRAMES
+    assert set(run["per_frame_group_3d_mm"]) == {"torso", "arms", "legs"}
+    assert run["evaluations_per_frame"]["part"] == 2010.0
+    json.dumps(result)
+
+
+def test_resume_skips_journalled_runs(quick):
+    out, first, _ = quick
+    logs: list[str] = []
+    again = accuracy.run_accuracy(accuracy.quick_plan(), out, log=logs.append)
+    assert "quick: 4 runs, 4 already done" in logs[0]
+    assert again["aggregate"] == first["aggregate"]
+    assert len((out / "runs.jsonl").read_text().splitlines()) == 4
+
+
+def test_report_files(quick, tmp_path):
+    _out, result, _ = quick
+    files = accuracy.write_report(result, tmp_path / "report")
+    md = (tmp_path / "report" / "accuracy.md").read_text()
+    assert "## Table 2: particles at equal likelihood budgets" in md
+    assert "| P (budget) | HPPF | APF | SIR |" in md
+    assert "## Table 3: cameras" in md and "| C1 C2 | HPPF |" in md
+    assert "## Goals" in md and "≤ 30 mm" in md
+    pngs = [f for f in files if f.suffix == ".png"]
+    assert {p.name for p in pngs} == {"error_over_time.png", "error_per_camera_set.png"}
+    for p in pngs:
+        img = cv2.imread(str(p))
+        assert img is not None and img.shape[0] > 100 and img.shape[1] > 100
+        assert f"]({p.name})" in md
+
+
+def test_full_plan_layout_and_sharing():
+    plan = accuracy.full_plan(seeds=3)
+    counts = {k: len(v) for k, v in plan.experiments.items()}
+    assert counts == {"motion": 4 * 3 * 3, "particles": 5 * 3 * 3, "cameras": 4 * 3 * 3,
+                      "sequences": 3 * 3 * 3}
+    # shared runs are run once: walking HPPF at budget 200, C=80, D=3, 4 cameras is in
+    # motion, particles and sequences (2 x 3 seeds extra); APF and SIR at that budget in
+    # particles and sequences (2 filters x 3 seeds extra)
+    runs = plan.runs()
+    assert len(runs) == sum(counts.values()) - 2 * 3 - 2 * 3
+    assert len({r.key for r in runs}) == len(runs)
+    with pytest.raises(ValueError, match="seeds"):
+        accuracy.full_plan(seeds=0)
+
+
+def test_equal_budgets():
+    spec = accuracy.RunSpec("walking", accuracy.ALL_CAMERAS, "apf", 1000)
+    assert accuracy.particles_for(spec, layers=5) == 200
+    assert accuracy.particles_for(accuracy.RunSpec("walking", ("C1",), "sir", 50), 5) == 50
+
+
+def test_goals_from_cells():
+    base = dict(sequence="walking", camera_set="C1 C2 C3 C4", budget_particles=200,
+                max_frame_mm=80.0)
+    cells = [dict(base, algorithm="hppf", abs_mean=28.0, frames_over_100mm=0),
+             dict(base, algorithm="apf", abs_mean=40.0, frames_over_100mm=2)]
+    g = {x["goal"].split(",")[0]: x for x in accuracy.goals(cells)}
+    assert g["mean 3D error"]["met"] and g["no frame lost (none above 100 mm)"]["met"]
+    apf = g["HPPF below the APF at the same budget (walking"]
+    assert apf["met"] and "+30.0%" in apf["reached"]
+    cells[0]["abs_mean"] = 35.0
+    g = {x["goal"].split(",")[0]: x for x in accuracy.goals(cells)}
+    assert not g["mean 3D error"]["met"] and g["mean 3D error"]["gap"] == "5.0 mm"
+
+
+def test_cli_unknown_experiment(capsys):
+    assert main(["bench", "accuracy", "--only", "tables"]) == 2
+    assert "unknown experiments ['tables']" in capsys.readouterr().err
