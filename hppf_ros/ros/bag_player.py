@@ -1,0 +1,467 @@
+"""``bag_player``: replay a rosbag2 bag with pure rclpy + rosbags (ros-conventions.md 6).
+
+``ros2 run hppf_ros bag_player BAG [--rate R] [--clock [HZ]] [--loop] [--start-offset S]
+[--delay S] [--topics T ...] [--exclude-topics T ...] [--lockstep] [--lockstep-topic T]
+[--lockstep-timeout S]``
+
+Why not ``ros2 bag play``: rosbag2 has no pip wheel, and the bags' extrinsics live on
+``/tf_static`` (tf2_msgs/TFMessage), a type rclpy cannot publish without tf2_msgs. So:
+
+- every topic whose type imports is replayed as the **raw CDR bytes** of the bag
+  (``publisher.publish(bytes)``: nothing is decoded or re-encoded), in bag-time order,
+  paced by bag time / rate from a monotonic wall clock, with the QoS rosbag2 would re-offer
+  (``qos.bag_qos``: recorded reliability/durability, keep-last 10);
+- ``/tf_static`` is read in full before playback (several TFMessages merged by child frame,
+  later wins, as tf2 does) and each ``world -> <cam>_optical_frame`` transform is relayed as
+  a latched geometry_msgs/TransformStamped on ``/<cam>/extrinsics`` (the package convention
+  of ros-conventions.md 4.5); when tf2_msgs *is* importable ``/tf_static`` is replayed too;
+- ``--clock [HZ]`` publishes rosgraph_msgs/Clock on ``/clock`` from a wall timer (default
+  40 Hz), carrying the player's bag time (paused while ``--lockstep`` waits), so nodes run
+  with ``use_sim_time:=true``; a ``/clock`` recorded in the bag is then not replayed;
+- ``--lockstep`` first waits until every replayed topic has a subscriber, then after each
+  frame set (all messages sharing one bag time, at least one of them an Image) waits until
+  the tracker's ``--lockstep-topic`` (``/hppf_tracker/joints``) carried a message whose
+  header stamp is at least the frame set's image stamp, or ``--lockstep-timeout`` passed
+  (warning, then it goes on). So an evaluation run drops nothing however slow the tracker.
+
+Exit code 0 at the end of the bag; 2 with a message naming the bag when it is missing,
+corrupt, or has nothing to replay.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib
+import struct
+import sys
+import threading
+import time
+from collections.abc import Iterator, Sequence
+from typing import Any
+
+from hppf_ros.data.bag import topics as tp
+from hppf_ros.data.bag.codec import deserialize, serialize
+from hppf_ros.data.bag.errors import BagError
+
+DEFAULT_CLOCK_HZ = 40.0
+DEFAULT_LOCKSTEP_TOPIC = "/hppf_tracker/joints"
+DEFAULT_LOCKSTEP_TIMEOUT_S = 30.0
+#: Lockstep gives up when the answer topic has had no publisher for this long.
+LOCKSTEP_GONE_S = 2.0
+CLOCK_TOPIC = "/clock"
+EXTRINSICS_SUFFIX = "/extrinsics"
+TRANSFORM_STAMPED_TYPE = "geometry_msgs/msg/TransformStamped"
+
+
+class PlayerError(RuntimeError):
+    """The bag cannot be replayed; the message names the bag and the reason."""
+
+
+# ---------------------------------------------------------------- ROS-free helpers
+
+def message_class(msgtype: str) -> type | None:
+    """The rclpy class of ``pkg/msg/Type``, or None when its package does not import."""
+    try:
+        package, kind, name = msgtype.split("/")
+        return getattr(importlib.import_module(f"{package}.{kind}"), name)
+    except (ValueError, ImportError, AttributeError):
+        return None
+
+
+def cdr_header_stamp_ns(raw: bytes) -> int:
+    """``header.stamp`` [ns] of a CDR-serialised stamped message, read without decoding it.
+
+    A stamped message starts with its std_msgs/Header, whose first member is the stamp
+    (int32 sec, uint32 nanosec) right after the 4-byte encapsulation header, whose second
+    byte gives the endianness (1 = little endian).
+    """
+    if len(raw) < 12:
+        raise ValueError(f"CDR message of {len(raw)} bytes is too short for a header stamp")
+    order = "<" if raw[1] == 1 else ">"
+    sec, nanosec = struct.unpack_from(order + "iI", raw, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def extrinsics_topic(camera: str) -> str:
+    """``/<camera>/extrinsics``: where the world -> optical-frame transform is latched."""
+    return f"/{camera}{EXTRINSICS_SUFFIX}"
+
+
+def merged_static_transforms(messages: Sequence[bytes]) -> dict[str, Any]:
+    """``{child_frame_id: rosbags TransformStamped}`` of CDR TFMessages, later wins (tf2)."""
+    merged: dict[str, Any] = {}
+    for raw in messages:
+        for tf in deserialize(raw, tp.TF_MESSAGE_TYPE).transforms:
+            merged[tf.child_frame_id] = tf
+    return merged
+
+
+def camera_extrinsics_cdr(transforms: dict[str, Any]) -> dict[str, bytes]:
+    """``{camera: CDR TransformStamped}`` for every ``<cam>_optical_frame`` child."""
+    out = {}
+    for child, tf in transforms.items():
+        camera = tp.camera_of_frame(child)
+        if camera is not None:
+            out[camera] = serialize(tf)
+    return out
+
+
+@dataclasses.dataclass
+class Group:
+    """All messages that share one bag time, in bag order: ``(topic, raw CDR)``."""
+
+    time_ns: int
+    messages: list[tuple[str, bytes]]
+    image_stamps_ns: list[int]
+
+    @property
+    def is_frame_set(self) -> bool:
+        """Whether the group carries images (a frame set the tracker will answer)."""
+        return bool(self.image_stamps_ns)
+
+
+class BagSource:
+    """The replayable content of one bag: topics, types, QoS and message groups."""
+
+    def __init__(self, path: str, topics: Sequence[str] | None = None,
+                 exclude: Sequence[str] = (), skip_clock: bool = False) -> None:
+        from rosbags.rosbag2 import Reader
+        from rosbags.rosbag2.errors import ReaderError
+
+        self.path = path
+        try:
+            self._reader = Reader(path)
+            self._reader.open()
+        except (ReaderError, FileNotFoundError, OSError, ValueError) as err:
+            raise PlayerError(f"{path}: cannot open bag: {err}") from err
+        self.skipped: dict[str, str] = {}  # topic -> why it is not replayed
+        self.connections = []
+        wanted = set(topics) if topics else None
+        for conn in self._reader.connections:
+            if wanted is not None and conn.topic not in wanted:
+                continue
+            if conn.topic in exclude or (skip_clock and conn.topic == CLOCK_TOPIC):
+                continue
+            if conn.topic != tp.TF_STATIC and message_class(conn.msgtype) is None:
+                self.skipped[conn.topic] = f"type {conn.msgtype} is not importable"
+                continue
+            self.connections.append(conn)
+        if wanted is not None:
+            missing = wanted - {c.topic for c in self._reader.connections}
+            if missing:
+                raise PlayerError(f"{path}: no topic(s) {sorted(missing)} in the bag")
+        self.static_transforms: dict[str, Any] = {}
+        tf_conns = [c for c in self.connections if c.topic == tp.TF_STATIC]
+        if tf_conns:
+            raws = [bytes(raw) for _c, _t, raw in self._messages(tf_conns)]
+            try:
+                self.static_transforms = merged_static_transforms(raws)
+            except Exception as err:  # noqa: BLE001 - rosbags raises several types
+                raise PlayerError(f"{path}: {tp.TF_STATIC}: cannot decode ({err})") from err
+            if message_class(tp.TF_MESSAGE_TYPE) is None:
+                self.skipped[tp.TF_STATIC] = (f"type {tp.TF_MESSAGE_TYPE} is not importable; "
+                                              f"relayed as /<cam>{EXTRINSICS_SUFFIX}")
+                self.connections = [c for c in self.connections if c.topic != tp.TF_STATIC]
+        if not self.connections and not self.static_transforms:
+            raise PlayerError(f"{path}: nothing to replay (skipped: {self.skipped})")
+
+    @property
+    def start_time_ns(self) -> int:
+        """Bag time of the first message."""
+        return int(self._reader.start_time)
+
+    def topic_types(self) -> dict[str, tuple[str, list[Any]]]:
+        """``{topic: (msgtype, recorded QoS profiles)}`` of the replayed topics."""
+        out: dict[str, tuple[str, list[Any]]] = {}
+        for conn in self.connections:
+            profiles = list(getattr(conn.ext, "offered_qos_profiles", []) or [])
+            prev = out.get(conn.topic)
+            out[conn.topic] = (conn.msgtype, (prev[1] if prev else []) + profiles)
+        return out
+
+    def _messages(self, conns: Sequence[Any], start: int | None = None
+                  ) -> Iterator[tuple[Any, int, bytes]]:
+        try:
+            yield from self._reader.messages(connections=conns, start=start)
+        except Exception as err:  # noqa: BLE001 - a truncated file raises storage errors
+            raise PlayerError(f"{self.path}: cannot read messages: {err}") from err
+
+    def groups(self, start_offset_ns: int = 0) -> Iterator[Group]:
+        """Message groups from ``start + start_offset_ns`` on, one per distinct bag time."""
+        conns = [c for c in self.connections if c.topic != tp.TF_STATIC]
+        if not conns:
+            return
+        start = self.start_time_ns + max(0, start_offset_ns)
+        current: Group | None = None
+        for conn, t_ns, raw in self._messages(conns, start=start):
+            if current is not None and t_ns != current.time_ns:
+                yield current
+                current = None
+            if current is None:
+                current = Group(int(t_ns), [], [])
+            data = bytes(raw)
+            current.messages.append((conn.topic, data))
+            if conn.msgtype == tp.IMAGE_TYPE:
+                current.image_stamps_ns.append(cdr_header_stamp_ns(data))
+        if current is not None:
+            yield current
+
+    def close(self) -> None:
+        """Close the bag."""
+        self._reader.close()
+
+
+class PlaybackClock:
+    """The player's bag time: runs at ``rate`` from a monotonic wall clock, can pause.
+
+    Thread-safe: the play loop moves it, the /clock timer reads it.
+    """
+
+    def __init__(self, bag_start_ns: int, rate: float) -> None:
+        self.rate = rate
+        self._lock = threading.Lock()
+        self._bag_ref = bag_start_ns
+        self._wall_ref = time.monotonic_ns()
+        self._paused_at: int | None = None
+
+    def now_ns(self) -> int:
+        """Current bag time [ns]."""
+        with self._lock:
+            if self._paused_at is not None:
+                return self._paused_at
+            return self._bag_ref + int((time.monotonic_ns() - self._wall_ref) * self.rate)
+
+    def wall_delay_s(self, bag_ns: int) -> float:
+        """Wall seconds until bag time ``bag_ns`` is due (<= 0: due now)."""
+        return (bag_ns - self.now_ns()) / self.rate / 1e9
+
+    def pause(self) -> None:
+        """Freeze the bag time (lockstep wait)."""
+        with self._lock:
+            if self._paused_at is None:
+                self._paused_at = (self._bag_ref
+                                   + int((time.monotonic_ns() - self._wall_ref) * self.rate))
+
+    def resume(self) -> None:
+        """Let the bag time run on from where it was frozen."""
+        with self._lock:
+            if self._paused_at is not None:
+                self._bag_ref = self._paused_at
+                self._wall_ref = time.monotonic_ns()
+                self._paused_at = None
+
+    def restart(self, bag_ns: int) -> None:
+        """Jump to bag time ``bag_ns`` now (start of a loop)."""
+        with self._lock:
+            self._bag_ref = bag_ns
+            self._wall_ref = time.monotonic_ns()
+            self._paused_at = None
+
+
+# ---------------------------------------------------------------- the ROS node
+
+def _parse_args(argv: Sequence[str]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(
+        prog="bag_player", description="Replay a rosbag2 bag (MCAP or sqlite3) with rclpy.",
+        epilog="Extrinsics in /tf_static are relayed as latched /<cam>/extrinsics.")
+    p.add_argument("bag", help="bag directory, .mcap or .db3 file")
+    p.add_argument("-r", "--rate", type=float, default=1.0, help="playback rate (> 0)")
+    p.add_argument("--clock", nargs="?", type=float, const=DEFAULT_CLOCK_HZ, default=None,
+                   metavar="HZ", help=f"publish /clock at HZ (default {DEFAULT_CLOCK_HZ:g})")
+    p.add_argument("-l", "--loop", action="store_true", help="replay until shut down")
+    p.add_argument("--start-offset", type=float, default=0.0, metavar="S",
+                   help="start S seconds after the bag's start")
+    p.add_argument("-d", "--delay", type=float, default=0.0, metavar="S",
+                   help="sleep S seconds before each pass")
+    p.add_argument("--topics", nargs="+", default=None, metavar="T", help="only these topics")
+    p.add_argument("--exclude-topics", nargs="+", default=[], metavar="T",
+                   help="not these topics")
+    p.add_argument("--lockstep", action="store_true",
+                   help="after each frame set wait for the tracker's output with its stamp")
+    p.add_argument("--lockstep-topic", default=DEFAULT_LOCKSTEP_TOPIC,
+                   help=f"stamped output to wait for (default {DEFAULT_LOCKSTEP_TOPIC})")
+    p.add_argument("--lockstep-timeout", type=float, default=DEFAULT_LOCKSTEP_TIMEOUT_S,
+                   metavar="S", help="give up waiting after S seconds (default "
+                   f"{DEFAULT_LOCKSTEP_TIMEOUT_S:g})")
+    p.add_argument("--linger", type=float, default=1.0, metavar="S",
+                   help="keep the publishers up S seconds after the end (default 1)")
+    args = p.parse_args(list(argv))
+    if not args.rate > 0:
+        p.error(f"--rate must be > 0, got {args.rate}")
+    if args.clock is not None and not args.clock > 0:
+        p.error(f"--clock must be > 0 Hz, got {args.clock}")
+    if args.start_offset < 0:
+        print(f"bag_player: warning: negative --start-offset {args.start_offset} ignored",
+              file=sys.stderr)
+        args.start_offset = 0.0
+    return args
+
+
+class BagPlayer:
+    """The replay node (``hppf_bag_player``); ``play()`` runs one or more passes."""
+
+    def __init__(self, source: BagSource, args: argparse.Namespace) -> None:
+        from rclpy.node import Node
+
+        from hppf_ros.ros import qos
+
+        self.source = source
+        self.args = args
+        self.node = Node("hppf_bag_player")
+        self.log = self.node.get_logger()
+        self.clock = PlaybackClock(source.start_time_ns, args.rate)
+        self.publishers: dict[str, Any] = {}
+        for topic, (msgtype, profiles) in source.topic_types().items():
+            cls = message_class(msgtype)
+            self.publishers[topic] = self.node.create_publisher(cls, topic,
+                                                                qos.bag_qos(profiles))
+        for topic, why in source.skipped.items():
+            self.log.warning(f"{source.path}: not replaying {topic}: {why}")
+        self._extrinsics = camera_extrinsics_cdr(source.static_transforms)
+        if self._extrinsics:
+            from geometry_msgs.msg import TransformStamped
+
+            for camera, raw in self._extrinsics.items():
+                pub = self.node.create_publisher(TransformStamped, extrinsics_topic(camera),
+                                                 qos.LATCHED_QOS)
+                pub.publish(raw)
+                self.publishers[extrinsics_topic(camera)] = pub
+        self._clock_pub = None
+        if args.clock is not None:
+            from rosgraph_msgs.msg import Clock
+
+            self._clock_pub = self.node.create_publisher(Clock, CLOCK_TOPIC, qos.CLOCK_QOS)
+            self.node.create_timer(1.0 / args.clock, self._publish_clock)
+        self._answered = threading.Condition()
+        self._latest_answer_ns: int | None = None
+        if args.lockstep:
+            from geometry_msgs.msg import PoseArray
+
+            self.node.create_subscription(PoseArray, args.lockstep_topic, self._on_answer,
+                                          qos.OUTPUT_QOS)
+        self.frame_sets_published = 0
+        self.lockstep_timeouts = 0
+
+    def _publish_clock(self) -> None:
+        from rosgraph_msgs.msg import Clock
+
+        msg = Clock()
+        sec, nanosec = divmod(self.clock.now_ns(), 1_000_000_000)
+        msg.clock.sec, msg.clock.nanosec = sec, nanosec
+        self._clock_pub.publish(msg)
+
+    def _on_answer(self, msg: Any) -> None:
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        with self._answered:
+            if self._latest_answer_ns is None or stamp > self._latest_answer_ns:
+                self._latest_answer_ns = stamp
+            self._answered.notify_all()
+
+    def _wait_for_answer(self, stamp_ns: int) -> bool:
+        """Wait for the answer to a frame set; PlayerError once the answering node is gone."""
+        deadline = time.monotonic() + self.args.lockstep_timeout
+        alone_since = None
+        with self._answered:
+            while self._latest_answer_ns is None or self._latest_answer_ns < stamp_ns:
+                now = time.monotonic()
+                if now >= deadline:
+                    return False
+                if self.node.count_publishers(self.args.lockstep_topic) > 0:
+                    alone_since = None
+                elif alone_since is None:
+                    alone_since = now
+                elif now - alone_since > LOCKSTEP_GONE_S:
+                    raise PlayerError(f"lockstep: nothing publishes {self.args.lockstep_topic} "
+                                      f"any more (the tracker stopped?)")
+                self._answered.wait(min(deadline - now, 0.1))
+        return True
+
+    def wait_for_subscribers(self, timeout_s: float) -> bool:
+        """Lockstep start: every replayed topic matched, and the answer topic has a writer."""
+        deadline = time.monotonic() + timeout_s
+        lonely = list(self.publishers)
+        while time.monotonic() < deadline:
+            lonely = [t for t, p in self.publishers.items() if p.get_subscription_count() == 0]
+            answer = self.node.count_publishers(self.args.lockstep_topic) > 0
+            if not lonely and answer:
+                time.sleep(0.2)  # let the readers' side of the matching settle too
+                return True
+            time.sleep(0.05)
+        self.log.warning(f"lockstep: still no subscriber on {lonely} or no publisher on "
+                         f"{self.args.lockstep_topic} after {timeout_s:g} s; playing anyway")
+        return False
+
+    def play_once(self) -> None:
+        """One pass over the bag from the start offset."""
+        offset_ns = int(self.args.start_offset * 1e9)
+        self.clock.restart(self.source.start_time_ns + offset_ns)
+        for group in self.source.groups(offset_ns):
+            delay = self.clock.wall_delay_s(group.time_ns)
+            if delay > 0:
+                time.sleep(delay)
+            for topic, raw in group.messages:
+                self.publishers[topic].publish(raw)
+            if group.is_frame_set:
+                self.frame_sets_published += 1
+                if self.args.lockstep:
+                    self.clock.pause()
+                    stamp = min(group.image_stamps_ns)
+                    if not self._wait_for_answer(stamp):
+                        self.lockstep_timeouts += 1
+                        self.log.warning(
+                            f"lockstep: no {self.args.lockstep_topic} with stamp >= {stamp} "
+                            f"within {self.args.lockstep_timeout:g} s; going on")
+                    self.clock.resume()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Console entry point ``bag_player``."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.utilities import remove_ros_args
+
+    argv = list(sys.argv if argv is None else argv)
+    args = _parse_args(remove_ros_args(argv)[1:])
+    try:
+        source = BagSource(args.bag, args.topics, args.exclude_topics,
+                           skip_clock=args.clock is not None)
+    except (PlayerError, BagError) as err:
+        print(f"bag_player: error: {err}", file=sys.stderr)
+        return 2
+    rclpy.init(args=argv)
+    player = BagPlayer(source, args)
+    executor = SingleThreadedExecutor()
+    executor.add_node(player.node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    code = 0
+    try:
+        if args.lockstep:
+            player.wait_for_subscribers(args.lockstep_timeout)
+        while True:
+            if args.delay > 0:
+                time.sleep(args.delay)
+            player.play_once()
+            if not args.loop:
+                break
+        player.log.info(f"{source.path}: {player.frame_sets_published} frame set(s) "
+                        f"replayed, {player.lockstep_timeouts} lockstep timeout(s)")
+    except PlayerError as err:
+        print(f"bag_player: error: {err}", file=sys.stderr)
+        code = 2
+    except KeyboardInterrupt:
+        code = 0
+    finally:
+        if code == 0 and args.linger > 0:
+            time.sleep(args.linger)  # reliable and latched data reach slow joiners
+        executor.shutdown(timeout_sec=1.0)
+        spinner.join(timeout=2.0)
+        player.node.destroy_node()
+        source.close()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,117 @@
+"""Synchronised messages -> ``FrameSet``: the node's input boundary, validated once, ROS-free.
+
+The node's synchroniser hands over one Image and one CameraInfo per camera; this module
+checks them against each other and against the extrinsics it holds and builds the
+``FrameSet`` the tracker consumes, exactly as ``hppf_ros.data.bag.reader`` does from a bag
+(same conversions: ``image_to_array``, ``camera_from_info_message``,
+``transform_to_extrinsics``), so the node and ``hppf track`` see identical cameras and
+pixels. Every problem is a ``MessageError`` naming the topic and the field; the node
+counts it by ``kind`` and skips that frame set. Nothing here imports rclpy, so all of it is
+unit-testable with rosbags messages.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from hppf_ros.camera.extrinsics import optical_frame_id
+from hppf_ros.data.messages import (
+    MessageError,
+    camera_from_info_message,
+    image_to_array,
+    transform_to_extrinsics,
+)
+from hppf_ros.frame import CameraView, FrameSet
+
+
+def image_topic(camera: str) -> str:
+    """Relative input topic of a camera's images (resolved in the node's namespace)."""
+    return f"{camera}/image_raw"
+
+
+def camera_info_topic(camera: str) -> str:
+    """Relative input topic of a camera's calibration."""
+    return f"{camera}/camera_info"
+
+
+def extrinsics_topic(camera: str) -> str:
+    """Relative latched topic of a camera's world -> optical-frame transform."""
+    return f"{camera}/extrinsics"
+
+
+def error_kind(err: MessageError) -> str:
+    """A short counter name for a rejected frame set: ``<topic leaf>.<field>``.
+
+    E.g. ``image_raw.encoding``, ``camera_info.camera_info``, ``extrinsics.transform``;
+    the diagnostics count skipped frame sets per kind.
+    """
+    leaf = err.topic.rstrip("/").rsplit("/", 1)[-1]
+    return f"{leaf}.{err.field.split('.')[0].split('[')[0]}"
+
+
+class FrameAssembler:
+    """Holds the extrinsics of every camera and turns synced messages into frame sets.
+
+    ``cameras`` fixes the view order (the tracker needs the same cameras in the same order
+    at every step). Extrinsics are world->camera ``(R, t)``; ``source`` records where each
+    came from (parameters win over topics: explicit values are the user's decision).
+    """
+
+    def __init__(self, cameras: Sequence[str], world_frame: str) -> None:
+        self.cameras = list(cameras)
+        self.world_frame = world_frame
+        self.extrinsics: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self.source: dict[str, str] = {}
+
+    def set_extrinsics(self, camera: str, R: np.ndarray, t: np.ndarray, source: str) -> bool:
+        """Store a camera's pose; False (ignored) if a parameter value is already held."""
+        if self.source.get(camera) == "parameters" and source != "parameters":
+            return False
+        self.extrinsics[camera] = (np.asarray(R, float), np.asarray(t, float))
+        self.source[camera] = source
+        return True
+
+    def extrinsics_from_transform(self, msg: Any, topic: str, source: str) -> str | None:
+        """Take a TransformStamped world -> ``<cam>_optical_frame``; returns the camera.
+
+        Transforms to frames that are not one of our cameras' optical frames return None
+        (``/tf_static`` carries other frames too); a wrong parent frame or a bad rotation is
+        a ``MessageError``.
+        """
+        child = str(msg.child_frame_id)
+        camera = next((c for c in self.cameras if optical_frame_id(c) == child), None)
+        if camera is None:
+            return None
+        parent = str(msg.header.frame_id)
+        if parent != self.world_frame:
+            raise MessageError(topic, "header.frame_id",
+                               f"transform to {child} has parent {parent!r}, expected the "
+                               f"world frame {self.world_frame!r}")
+        R, t = transform_to_extrinsics(msg, topic)
+        self.set_extrinsics(camera, R, t, source)
+        return camera
+
+    def assemble(self, stamp_ns: int, images: Sequence[Any], infos: Sequence[Any],
+                 ground_truth: np.ndarray | None = None) -> FrameSet:
+        """The frame set of one synced set (``images[i]``, ``infos[i]`` of ``cameras[i]``)."""
+        views = []
+        for name, image_msg, info_msg in zip(self.cameras, images, infos, strict=True):
+            pose = self.extrinsics.get(name)
+            if pose is None:
+                raise MessageError(extrinsics_topic(name), "transform",
+                                   f"no extrinsics world -> {optical_frame_id(name)} yet "
+                                   f"(parameters extrinsics.{name}.*, the latched topic or "
+                                   f"/tf_static)")
+            camera = camera_from_info_message(info_msg, camera_info_topic(name), name, *pose)
+            image = image_to_array(image_msg, image_topic(name))
+            if image.shape[:2] != (camera.height, camera.width):
+                field = "width" if image.shape[1] != camera.width else "height"
+                raise MessageError(image_topic(name), field,
+                                   f"image is {image.shape[1]}x{image.shape[0]} px but "
+                                   f"{camera_info_topic(name)} describes "
+                                   f"{camera.width}x{camera.height}")
+            views.append(CameraView(name=name, camera=camera, image=image))
+        return FrameSet(stamp_ns=int(stamp_ns), views=views, ground_truth=ground_truth)

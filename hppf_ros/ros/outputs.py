@@ -1,0 +1,234 @@
+"""Messages the tracker node publishes for one ``Estimate`` (all stamped with the image stamp).
+
+- ``/humans/bodies/<id>/joint_states`` sensor_msgs/JointState: names and values from
+  ``hppf_ros.rep155`` (REP-155 names with the ``_<id>`` suffix; rad, and m for the root).
+- ``~/joints`` geometry_msgs/PoseArray: the 15 joints (``hppf_ros.joints.JOINT_NAMES``
+  order, m, world frame), the shape of ``/ground_truth/joints``.
+- ``~/body_pose`` geometry_msgs/TransformStamped world -> ``body_<id>``: origin at the
+  pelvis (mid-hips), x forward, z up (REP-155's body root; stands in for TF).
+- ``~/markers`` visualization_msgs/MarkerArray in the world frame, stable ``(ns, id)`` so
+  viewers replace rather than pile up: ns ``<id>/joints`` id 0 SPHERE_LIST, ns
+  ``<id>/bones`` id 0 LINE_LIST, ns ``<id>/parts`` ids 0..9 CYLINDER (one per body part,
+  ``PART_NAMES`` order, alpha = part confidence); lifetime ``MARKER_LIFETIME_S`` so a
+  track that stops fades; a new track starts with one DELETEALL marker.
+- ``~/action_primitives`` diagnostic_msgs/DiagnosticArray (chosen because it is a
+  standard, stamped message): one DiagnosticStatus ``hppf_tracker: action primitives``,
+  ``hardware_id`` = body id, one KeyValue per BFV (key = BFV name, value = cluster id).
+- ``~/overlay/<cam>`` sensor_msgs/Image rgb8: the input image with the projected model
+  (part outlines, bones, joints).
+- ``/diagnostics`` diagnostic_msgs/DiagnosticArray (``diagnostics``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import cv2
+import numpy as np
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseArray, TransformStamped
+from scipy.spatial.transform import Rotation
+from sensor_msgs.msg import Image, JointState
+from visualization_msgs.msg import Marker, MarkerArray
+
+from hppf_ros import rep155
+from hppf_ros.data.messages import (
+    fill_message,
+    header_fields,
+    image_fields,
+    joints_to_pose_array_fields,
+    stamp_fields,
+)
+from hppf_ros.joints import BONES, LEFT_JOINTS, RIGHT_JOINTS
+from hppf_ros.model.kinematics import BodyPose
+from hppf_ros.model.params import PARAM_INDEX
+from hppf_ros.model.shape import N_PARTS, BodyShape
+
+MARKER_LIFETIME_S = 0.5
+JOINT_DIAMETER_M = 0.05
+BONE_WIDTH_M = 0.02
+_CENTRE_RGB = (0.2, 0.4, 1.0)
+_LEFT_RGB = (0.1, 0.9, 0.2)
+_RIGHT_RGB = (1.0, 0.2, 0.2)
+_PART_RGB = (1.0, 0.8, 0.1)
+
+
+def body_frame_id(body_id: str) -> str:
+    """``body_<id>``: REP-155's body root frame."""
+    return f"body_{body_id}"
+
+
+def marker_namespaces(body_id: str) -> dict[str, str]:
+    """The three marker namespaces of a body."""
+    return {k: f"{body_id}/{k}" for k in ("joints", "bones", "parts")}
+
+
+def joint_state(params: np.ndarray, stamp_ns: int, frame_id: str, body_id: str) -> JointState:
+    """The REP-155 JointState of a 24-parameter estimate (positions only).
+
+    ``frame_id`` is the world frame, the frame of the ``root_*`` values (as ``hppf track``).
+    """
+    msg = JointState()
+    fill_message(msg.header, header_fields(stamp_ns, frame_id))
+    msg.name = rep155.joint_names(body_id)
+    msg.position = [float(v) for v in rep155.joint_state_values(params)]
+    return msg
+
+
+def joints_pose_array(joints15: np.ndarray, stamp_ns: int, frame_id: str) -> PoseArray:
+    """``~/joints``: the 15 joints as a PoseArray (m)."""
+    return fill_message(PoseArray(), joints_to_pose_array_fields(joints15, stamp_ns, frame_id))
+
+
+def body_pose(params: np.ndarray, stamp_ns: int, world_frame: str,
+              body_id: str) -> TransformStamped:
+    """``~/body_pose``: world -> ``body_<id>`` at the pelvis, turned by the body yaw."""
+    yaw = float(params[PARAM_INDEX["body_yaw"]])
+    root = [float(params[PARAM_INDEX[k]]) for k in ("root_x", "root_y", "root_z")]
+    return fill_message(TransformStamped(), {
+        "header": header_fields(stamp_ns, world_frame),
+        "child_frame_id": body_frame_id(body_id),
+        "transform": {
+            "translation": dict(zip("xyz", root, strict=True)),
+            "rotation": {"x": 0.0, "y": 0.0, "z": float(np.sin(yaw / 2)),
+                         "w": float(np.cos(yaw / 2))},
+        },
+    })
+
+
+def _rgba(rgb: Sequence[float], alpha: float = 1.0) -> dict[str, float]:
+    return {"r": float(rgb[0]), "g": float(rgb[1]), "b": float(rgb[2]), "a": float(alpha)}
+
+
+def _point(p: np.ndarray) -> dict[str, float]:
+    return {"x": float(p[0]), "y": float(p[1]), "z": float(p[2])}
+
+
+def _joint_colour(j: int) -> tuple[float, float, float]:
+    if j in LEFT_JOINTS:
+        return _LEFT_RGB
+    return _RIGHT_RGB if j in RIGHT_JOINTS else _CENTRE_RGB
+
+
+def _marker(stamp_ns: int, frame_id: str, ns: str, marker_id: int, kind: int,
+            **fields: Any) -> Marker:
+    sec, nanosec = divmod(int(MARKER_LIFETIME_S * 1e9), 1_000_000_000)
+    msg = fill_message(Marker(), {
+        "header": header_fields(stamp_ns, frame_id), "ns": ns, "id": marker_id,
+        "type": kind, "action": Marker.ADD, **fields,
+    })
+    msg.lifetime = Duration(sec=sec, nanosec=nanosec)
+    return msg
+
+
+def part_cylinders(pose: BodyPose, shape: BodyShape) -> list[dict[str, Any]]:
+    """Centre, orientation (x, y, z, w) and scale of each part's CYLINDER (m).
+
+    RViz's cylinder is centred with its axis along local z: the part frame's +z runs along
+    the frustum, so the centre is half a length up it and the diameters are twice the mean
+    semi-axes (x) and that times the part's aspect (y).
+    """
+    quats = Rotation.from_matrix(pose.rotations).as_quat()  # (10, 4) x y z w
+    out = []
+    for k in range(N_PARTS):
+        length = float(shape.lengths[k])
+        centre = pose.origins[k] + pose.rotations[k][:, 2] * (length / 2)
+        dx = float(2 * shape.radii[k].mean())
+        out.append({"centre": centre, "quaternion": quats[k],
+                    "scale": (dx, dx * float(shape.aspect[k]), length)})
+    return out
+
+
+def markers(joints15: np.ndarray, pose: BodyPose, shape: BodyShape,
+            part_confidence: np.ndarray, stamp_ns: int, frame_id: str, body_id: str,
+            reset: bool = False) -> MarkerArray:
+    """``~/markers`` of one estimate; ``reset`` prepends a DELETEALL (new track)."""
+    ns = marker_namespaces(body_id)
+    out = MarkerArray()
+    if reset:
+        clear = Marker()
+        fill_message(clear.header, header_fields(stamp_ns, frame_id))
+        clear.action = Marker.DELETEALL
+        out.markers.append(clear)
+    out.markers.append(_marker(
+        stamp_ns, frame_id, ns["joints"], 0, Marker.SPHERE_LIST,
+        pose={"orientation": {"w": 1.0}},
+        scale={"x": JOINT_DIAMETER_M, "y": JOINT_DIAMETER_M, "z": JOINT_DIAMETER_M},
+        color=_rgba(_CENTRE_RGB),
+        points=[_point(p) for p in joints15],
+        colors=[_rgba(_joint_colour(j)) for j in range(len(joints15))]))
+    out.markers.append(_marker(
+        stamp_ns, frame_id, ns["bones"], 0, Marker.LINE_LIST,
+        pose={"orientation": {"w": 1.0}}, scale={"x": BONE_WIDTH_M},
+        color=_rgba((1.0, 1.0, 1.0)),
+        points=[_point(joints15[i]) for bone in BONES for i in bone]))
+    confidence = np.clip(np.nan_to_num(np.asarray(part_confidence, float)), 0.0, 1.0)
+    for k, cyl in enumerate(part_cylinders(pose, shape)):
+        q = cyl["quaternion"]
+        out.markers.append(_marker(
+            stamp_ns, frame_id, ns["parts"], k, Marker.CYLINDER,
+            pose={"position": _point(cyl["centre"]),
+                  "orientation": dict(zip("xyzw", (float(v) for v in q), strict=True))},
+            scale=dict(zip("xyz", cyl["scale"], strict=True)),
+            color=_rgba(_PART_RGB, 0.2 + 0.6 * float(confidence[k]))))
+    return out
+
+
+def action_primitives(primitives: Mapping[str, int], stamp_ns: int,
+                      body_id: str) -> DiagnosticArray:
+    """``~/action_primitives``: BFV name -> matched cluster id, one KeyValue each."""
+    status = DiagnosticStatus(
+        level=DiagnosticStatus.OK, name="hppf_tracker: action primitives",
+        message=f"{len(primitives)} BFV(s) matched", hardware_id=body_id,
+        values=[KeyValue(key=str(k), value=str(int(v))) for k, v in sorted(primitives.items())])
+    msg = DiagnosticArray(status=[status])
+    fill_message(msg.header, {"stamp": stamp_fields(stamp_ns), "frame_id": ""})
+    return msg
+
+
+def diagnostics(stamp_ns: int, name: str, hardware_id: str, level: bytes, message: str,
+                values: Sequence[tuple[str, str]]) -> DiagnosticArray:
+    """One ``/diagnostics`` status (``level``: DiagnosticStatus.OK/WARN/ERROR/STALE)."""
+    status = DiagnosticStatus(level=level, name=name, message=message,
+                              hardware_id=hardware_id,
+                              values=[KeyValue(key=k, value=v) for k, v in values])
+    msg = DiagnosticArray(status=[status])
+    fill_message(msg.header, {"stamp": stamp_fields(stamp_ns), "frame_id": ""})
+    return msg
+
+
+def _part_outline(camera: Any, centre: np.ndarray, rotation: np.ndarray, length: float,
+                  radii: np.ndarray, aspect: float, samples: int = 12) -> np.ndarray | None:
+    """Convex hull (pixels, int32) of a part's two end ellipses, or None if behind."""
+    a = np.linspace(0, 2 * np.pi, samples, endpoint=False)
+    rings = []
+    for z, r in ((0.0, radii[0]), (length, radii[1])):
+        local = np.stack([r * np.cos(a), aspect * r * np.sin(a), np.full_like(a, z)], axis=1)
+        rings.append(local @ rotation.T + centre)
+    uv, valid = camera.project(np.concatenate(rings))
+    if not valid.all():
+        return None
+    return cv2.convexHull(np.round(uv).astype(np.int32))
+
+
+def overlay(image: np.ndarray, camera: Any, joints15: np.ndarray, pose: BodyPose,
+            shape: BodyShape, stamp_ns: int, frame_id: str) -> Image:
+    """``~/overlay/<cam>``: a copy of ``image`` (RGB) with the projected model drawn on."""
+    canvas = np.ascontiguousarray(image.copy())
+    for k in range(N_PARTS):
+        hull = _part_outline(camera, pose.origins[k], pose.rotations[k],
+                             float(shape.lengths[k]), shape.radii[k], float(shape.aspect[k]))
+        if hull is not None:
+            cv2.polylines(canvas, [hull], True, (255, 204, 26), 1, cv2.LINE_AA)
+    uv, valid = camera.project(np.asarray(joints15, float))
+    px = np.round(np.nan_to_num(uv)).astype(int)
+    for i, j in BONES:
+        if valid[i] and valid[j]:
+            cv2.line(canvas, tuple(px[i]), tuple(px[j]), (255, 255, 255), 1, cv2.LINE_AA)
+    for j in range(len(px)):
+        if valid[j]:
+            rgb = tuple(int(255 * c) for c in _joint_colour(j))
+            cv2.circle(canvas, tuple(px[j]), 3, rgb, -1, cv2.LINE_AA)
+    return fill_message(Image(), image_fields(canvas, stamp_ns, frame_id))

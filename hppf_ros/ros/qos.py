@@ -1,0 +1,88 @@
+"""QoS profiles of the tracker node and the bag player, in one place (ros-conventions.md 0, 6).
+
+- Camera inputs: the sensor-data profile (best effort, keep last 5). A best-effort reader
+  matches both reliable and best-effort writers, so the node works with cameras, with
+  ``ros2 bag play`` (reliable) and with ``bag_player``; users can switch it to reliable
+  through ``qos_overrides.<topic>.subscription.reliability`` (QoSOverridingOptions).
+- Latched data (extrinsics, initial pose): reliable, transient-local, depth 1, as tf2's
+  static broadcaster, so a late joiner still gets the last value.
+- Outputs: reliable, volatile, depth 10 (REP-155 consumers subscribe with system defaults).
+- Replay: what rosbag2's player re-offers for a recorded topic (``bag_qos``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+
+#: Images and camera_info (best effort, keep last 5).
+SENSOR_QOS: QoSProfile = qos_profile_sensor_data
+#: ``<cam>/extrinsics``, ``~/initial_pose`` and other latched topics.
+LATCHED_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+#: ``/tf_static`` as tf2's listener subscribes it (transient-local, depth 100).
+TF_STATIC_LISTENER_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=100,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+#: Every tracker output stream.
+OUTPUT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+)
+#: ``/clock`` as rclcpp's ClockQoS (best effort, depth 1).
+CLOCK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1,
+    reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE,
+)
+#: rosbag2's fallback for a topic whose recorded publishers disagree (or recorded none).
+REPLAY_DEFAULT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+)
+
+_RELIABILITY = {
+    "reliable": ReliabilityPolicy.RELIABLE,
+    "best_effort": ReliabilityPolicy.BEST_EFFORT,
+}
+_DURABILITY = {
+    "volatile": DurabilityPolicy.VOLATILE,
+    "transient_local": DurabilityPolicy.TRANSIENT_LOCAL,
+}
+
+
+def _policy_name(value: Any) -> str:
+    """``'reliable'`` from a rosbags enum member, an int-like enum or a plain string."""
+    name = getattr(value, "name", value)
+    return str(name).lower()
+
+
+def bag_qos(offered: Sequence[Any]) -> QoSProfile:
+    """The profile rosbag2's player re-offers for a topic recorded with ``offered`` profiles.
+
+    ``offered`` are the topic's recorded profiles (rosbags ``Qos`` objects). When all agree
+    on reliability and durability (the policies that decide matching here; deadline and
+    liveliness are left at their defaults, as the recording offered), that pair is
+    re-offered with history keep-last 10; otherwise, or with nothing recorded, rosbag2's
+    default (reliable, volatile, keep-last 10).
+    """
+    pairs = {(_policy_name(q.reliability), _policy_name(q.durability)) for q in offered}
+    if len(pairs) != 1:
+        return REPLAY_DEFAULT_QOS
+    reliability, durability = next(iter(pairs))
+    if reliability not in _RELIABILITY or durability not in _DURABILITY:
+        return REPLAY_DEFAULT_QOS
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=10,
+        reliability=_RELIABILITY[reliability], durability=_DURABILITY[durability],
+    )
