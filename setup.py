@@ -46,6 +46,8 @@ setup(
     entry_points={
         "console_scripts": [
             "hppf = hppf_ros.cli:main",
+            "tracker_node = hppf_ros.ros.tracker_node:main",
+            "bag_player = hppf_ros.ros.bag_player:main",
         ],
     },
 )

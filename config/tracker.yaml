@@ -75,3 +75,20 @@ hppf_tracker:
       global_samples_along: 8
       global_samples_across: 4
       dtype: float32
+    # --- node-only parameters (tracker_node; hppf_ros.ros.params), not part of the core config
+    cameras: []                 # [] = every /<cam>/image_raw seen within the first second
+    world_frame: world
+    sync:
+      mode: exact               # exact | approximate
+      queue_size: 10
+      slop_s: 0.05              # approximate: longest span of a set, s
+    body_id: ''                 # '' = a fresh REP-155 short random id per track
+    initial_pose: []            # 45 floats: 15 joints (hppf_ros.joints.JOINT_NAMES) x y z, m
+    init:
+      use_ground_truth: true    # initialise from /ground_truth/joints when it is published
+      wait_s: 2.0
+    diagnostics_period_s: 1.0
+    warn_throttle_s: 5.0
+    # per camera, optional (else <cam>/extrinsics or /tf_static), world -> <cam>_optical_frame:
+    # extrinsics:
+    #   C1: {translation: [x, y, z], rotation: [qx, qy, qz, qw]}
