@@ -6,21 +6,21 @@ part j?" for many points. Testing against the exact projected frustum (the conve
 two projected ellipses) is too costly for 10^5-10^6 points per frame, so each part's image
 is approximated, per camera, by the quadrilateral that circumscribes it:
 
-* the projected axis ``a' -> b'`` (pixels, with the camera's full distortion model);
-* at each end, the apparent half-width of the elliptical cross-section across the axis,
-  ``sqrt((r x.w)^2 + (k r y.w)^2) * f / depth`` with ``w = unit(axis x ray)`` the 3D direction
-  that is perpendicular to both the axis and the viewing ray (``x``, ``y`` the part's local
-  axes, ``r``, ``k r`` the semi-axes at that end);
-* at each end, the cap extension along the projected axis, the same formula with
-  ``e = ray x w``: an end disc seen at an angle projects to an ellipse reaching that far
+* the projected axis ends ``a'``, ``b'`` (pixels, with the camera's full distortion model);
+* at each end, the rim points across the axis, ``end +/- h(w) w`` with ``w = unit(axis x
+  ray)`` the 3D direction perpendicular to both the axis and the viewing ray and
+  ``h(d) = sqrt((r x.d)^2 + (k r y.d)^2)`` the extent of the elliptical cross-section along
+  ``d`` (``x``, ``y`` the part's local axes, ``r``, ``k r`` the semi-axes at that end);
+* beyond each end, the rim point ``end -/+ h(e) e`` with ``e = ray x w`` (the axis as seen
+  in the image): an end disc seen at an angle projects to an ellipse reaching that far
   beyond the end point, which keeps foreshortened parts (a forearm pointing at the
   camera) covered.
 
-The quad's corners are ``a' - cap_a u -/+ hw_a n`` and ``b' + cap_b u -/+ hw_b n`` (``u`` the
-unit projected axis, ``n`` its normal); for a slim limb it is within a pixel of the exact
-outline, for a foreshortened one it errs on the large side (the corners beyond the end
-ellipses). ``test/test_likelihood_footprint.py`` measures it against
-:func:`rasterise_parts`, the exact reference.
+The corners are ``a' -/+ s_a - c_a`` and ``b' +/- s_b + c_b`` with ``s`` and ``c`` the image
+offsets of those rim points. For a slim limb the quad is within a pixel of the exact
+outline (the sides are tangent at single rim points); for a foreshortened one it errs on
+the large side (the corners beyond the end ellipses). ``test/test_likelihood_footprint.py``
+measures it against :func:`rasterise_parts`, the exact reference.
 
 Point-in-quad tests use four half-plane lines per quad, ``l . (u, v, 1) > 0`` inside, which
 turn into a few multiply-adds per point and quad.
@@ -41,8 +41,6 @@ from hppf_ros.model.shape import N_PARTS, BodyShape
 
 _TINY = 1e-30
 
-#: Below this projected axis length (pixels) the axis direction is taken as image +u.
-_MIN_AXIS_PX = 1e-3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,7 +52,7 @@ class Footprints:
 
     * ``depth (C, P, 10)``: optical-frame depth (m) of each part's centre (the z-buffer key
       of the paper's depth ordering), ``inf`` for parts not in front of the camera;
-    * ``corners (2, 4, C, P, 10)``: ``[u or v][corner]``, corners a-, b-, b+, a+
+    * ``corners (2, 4, C, P, 10)``: ``[u or v][corner]``, corners a-, a+, b+, b-
       (counter-clockwise in ``(u, v)`` numbers; NaN for parts not in front);
     * ``lines (4, 3, C, P, 10)``: ``[edge][coefficient]`` half-planes, a point is inside iff
       ``l0 u + l1 v + l2 > 0`` for all four edges;
@@ -89,78 +87,114 @@ def _unit3(a: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
 def footprints(pose: BodyPose, shape: BodyShape, cameras: Sequence[Camera]) -> Footprints:
     """Footprints of every part of ``pose`` (``(P, 10, ...)`` arrays) in every camera.
 
-    Batched over cameras, particles and parts, on per-component ``(C, P, 10)`` arrays (a
-    reduction over a trailing axis of 3 is several times slower in NumPy than three
-    multiply-adds); only the projection of the axis ends loops over the cameras, through
-    ``Camera.project`` and its distortion model. The dtype of ``pose`` is kept.
+    Batched over cameras, particles and parts, on per-component arrays (a reduction over
+    a trailing axis of 3 is several times slower in NumPy than three multiply-adds). The
+    axis ends are projected with ``Camera.project`` (distortion included); the rim points
+    across the axis and beyond the ends are placed from them by the pinhole Jacobian at
+    each end, which keeps the off-axis magnification (5 % at the border of a HumanEva
+    image) that scaling the radii by ``f / depth`` would miss. The dtype of ``pose`` is
+    kept.
     """
     rot, org = pose.rotations, pose.origins
     dt = rot.dtype
     if not cameras:
         raise ValueError("footprints: no cameras")
-    length = shape.lengths.astype(dt)
-    ends = np.stack([org, org + length[:, None] * rot[..., :, 2]], axis=2)  # (P, 10, 2, 3)
-    uv = np.stack([cam.project(ends)[0] for cam in cameras])   # (C, P, 10, 2, 2)
-    # per-component views, camera axis first: (1, P, 10) or (C, 1, 1)
-    z = tuple(rot[None, ..., i, 2] for i in range(3))
-    lx = tuple(rot[None, ..., i, 0] for i in range(3))
-    ly = tuple(rot[None, ..., i, 1] for i in range(3))
+    n_part = rot.shape[0]
+    n = n_part * N_PARTS
+    # Flat per-component arrays: particles x parts on one axis of P * 10 (row vectors),
+    # cameras on the other (column vectors). Broadcasting (C, 1) against (1, P * 10) keeps
+    # NumPy's inner loops long; a trailing axis of 10 would make them ~10x slower.
+
+    def comp(arr: np.ndarray, i: int) -> np.ndarray:
+        return np.ascontiguousarray(arr[..., i]).reshape(1, n)
+
+    def per_part(values: np.ndarray) -> np.ndarray:
+        return np.tile(values.astype(dt), n_part).reshape(1, n)
+
+    def per_cam(values: list[float] | np.ndarray) -> np.ndarray:
+        return np.asarray(values, dtype=dt).reshape(-1, 1)
+
+    z = tuple(comp(rot[..., 2], i) for i in range(3))
+    lx = tuple(comp(rot[..., 0], i) for i in range(3))
+    ly = tuple(comp(rot[..., 1], i) for i in range(3))
+    a = tuple(comp(org, i) for i in range(3))
+    length = per_part(shape.lengths)
     half = length / 2
-    centre = tuple(org[None, ..., i] + half * z[i] for i in range(3))
-    cam_c = np.stack([cam.centre for cam in cameras]).astype(dt)
-    cam_r = np.stack([cam.R[2] for cam in cameras]).astype(dt)    # optical axes (C, 3)
-    cc = tuple(cam_c[:, i, None, None] for i in range(3))
-    axis_c = tuple(cam_r[:, i, None, None] for i in range(3))
-    fx = np.array([cam.fx for cam in cameras], dtype=dt)[:, None, None]
-    rel = tuple(centre[i] - cc[i] for i in range(3))           # camera -> part centre
-    depth = _dot(rel, axis_c)                                  # (C, P, 10)
+    centre = tuple(a[i] + half * z[i] for i in range(3))
+    b = tuple(a[i] + length * z[i] for i in range(3))
+    cam_c = np.stack([cam.centre for cam in cameras])
+    rc = np.stack([cam.R for cam in cameras])                   # (C, 3, 3)
+    tc = np.stack([cam.t for cam in cameras])
+    row = [tuple(per_cam(rc[:, r, i]) for i in range(3)) for r in range(3)]
+    axis_c = row[2]                                             # optical axes
+    rel = tuple(centre[i] - per_cam(cam_c[:, i]) for i in range(3))   # camera -> centre
+    depth = _dot(rel, axis_c)                                   # (C, n)
     ray = _unit3(rel)
-    across = _unit3(_cross(z, ray))     # w: perpendicular to the axis and the ray
-    along = _cross(ray, across)          # e: the axis direction as seen in the image
-    rx = shape.radii.astype(dt)                                # (10, 2) ends
-    ry = rx * shape.aspect.astype(dt)[:, None]
-    # depth of each end: centre depth -/+ half the axis' depth component
-    dz = half * _dot(z, axis_c)
-    scale = (fx / (depth - dz), fx / (depth + dz))             # px per metre at each end
+    across = _cross(z, ray)             # w: perpendicular to the axis and the ray
+    # seen end-on (axis along the ray) any w perpendicular to the ray will do
+    end_on = _dot(across, across) < 1e-12
+    if np.any(end_on):
+        other = _cross(ray, (np.ones_like(ray[0]), np.zeros_like(ray[0]), np.zeros_like(ray[0])))
+        across = tuple(np.where(end_on, other[i], across[i]) for i in range(3))
+    across = _unit3(across)
+    along = _cross(ray, across)         # e: the axis direction as seen in the image
+    # e along the axis (a -> b); turning w with it keeps e = ray x w, so that every quad
+    # has the same orientation in the image
+    sign = np.where(_dot(along, z) < 0, -1, 1).astype(dt)
+    along = tuple(along[i] * sign for i in range(3))
+    across = tuple(across[i] * sign for i in range(3))
     xw, yw = _dot(lx, across), _dot(ly, across)
     xe, ye = _dot(lx, along), _dot(ly, along)
-    hw = [np.sqrt((rx[:, e] * xw) ** 2 + (ry[:, e] * yw) ** 2) * scale[e] for e in (0, 1)]
-    cap = [np.sqrt((rx[:, e] * xe) ** 2 + (ry[:, e] * ye) ** 2) * scale[e] for e in (0, 1)]
+    hw, cap = [], []
+    for end in (0, 1):
+        rx = per_part(shape.radii[:, end])
+        ry = per_part(shape.radii[:, end] * shape.aspect)
+        hw.append(np.sqrt((rx * xw) ** 2 + (ry * yw) ** 2))    # metres
+        cap.append(np.sqrt((rx * xe) ** 2 + (ry * ye) ** 2))
+    ends = np.stack([org, org + shape.lengths.astype(dt)[:, None] * rot[..., :, 2]], axis=2)
+    uv = np.stack([cam.project(ends)[0] for cam in cameras]).reshape(len(cameras), n, 2, 2)
+    # image offsets of the rim points: the pinhole Jacobian at each end applied to the 3D
+    # offsets (first order; lens distortion changes them by well under 1 %)
+    w_c = tuple(_dot(row[r], across) for r in range(3))
+    e_c = tuple(_dot(row[r], along) for r in range(3))
+    fx = per_cam([cam.fx for cam in cameras])
+    fy = per_cam([cam.fy for cam in cameras])
+    skew = per_cam([cam.skew for cam in cameras])
+    offsets = []
+    for end, point in ((0, a), (1, b)):
+        xc = tuple(_dot(row[r], point) + per_cam(tc[:, r]) for r in range(3))
+        inv_z = 1 / xc[2]
+        xn, yn = xc[0] * inv_z, xc[1] * inv_z
+        for vec, size in ((w_c, hw[end]), (e_c, cap[end])):
+            k = size * inv_z
+            dx = (vec[0] - xn * vec[2]) * k
+            dy = (vec[1] - yn * vec[2]) * k
+            offsets.append((fx * (dx + skew * dy), fy * dy))
+    (sa_u, sa_v), (ca_u, ca_v), (sb_u, sb_v), (cb_u, cb_v) = offsets
     a_u, a_v, b_u, b_v = uv[..., 0, 0], uv[..., 0, 1], uv[..., 1, 0], uv[..., 1, 1]
-    du, dv = b_u - a_u, b_v - a_v
-    norm = np.sqrt(du * du + dv * dv)
-    short = norm <= _MIN_AXIS_PX
-    inv = 1 / np.where(short, 1, norm)
-    uu = np.where(short, 1, du * inv)
-    uvv = np.where(short, 0, dv * inv)
-    # unit axis (uu, uvv), normal (-uvv, uu)
-    au, av = a_u - cap[0] * uu, a_v - cap[0] * uvv
-    bu, bv = b_u + cap[1] * uu, b_v + cap[1] * uvv
-    corners_u = (au + hw[0] * uvv, bu + hw[1] * uvv, bu - hw[1] * uvv, au - hw[0] * uvv)
-    corners_v = (av - hw[0] * uu, bv - hw[1] * uu, bv + hw[1] * uu, av + hw[0] * uu)
+    # (w, e, ray) is right-handed and the image's (u, v, optical axis) too, so going
+    # a-w, a+w, b+w, b-w is counter-clockwise in (u, v) numbers for every part
+    corners = np.stack([
+        a_u - sa_u - ca_u, a_u + sa_u - ca_u, b_u + sb_u + cb_u, b_u - sb_u + cb_u,
+        a_v - sa_v - ca_v, a_v + sa_v - ca_v, b_v + sb_v + cb_v, b_v - sb_v + cb_v,
+    ])                                                          # (8, C, n)
+    dz = half * _dot(z, axis_c)
     front = (depth - np.abs(dz)) > MIN_DEPTH_M
-    nan = dt.type(np.nan)
-    corners_u = tuple(np.where(front, c, nan) for c in corners_u)
-    corners_v = tuple(np.where(front, c, nan) for c in corners_v)
-    # Half-planes: for the edge p -> q, cross(q - p, x - p) > 0 inside. With the normal
-    # (-u_v, u_u) the corners a-, b-, b+, a+ always run counter-clockwise in (u, v)
-    # numbers, so the sign is the same for every quad.
-    lines = []
-    for k in range(4):
-        pu, pv = corners_u[k], corners_v[k]
-        du, dv = corners_u[(k + 1) % 4] - pu, corners_v[(k + 1) % 4] - pv
-        lines += [-dv, du, dv * pu - du * pv]
-    box = [np.minimum(np.minimum(c[0], c[1]), np.minimum(c[2], c[3]))
-           for c in (corners_u, corners_v)]
-    box += [np.maximum(np.maximum(c[0], c[1]), np.maximum(c[2], c[3]))
-            for c in (corners_u, corners_v)]
-    grid = depth.shape
+    corners[:, ~front] = np.nan
+    cu, cv = corners[:4], corners[4:]
+    # Half-planes: for the edge p -> q of a counter-clockwise quad, cross(q - p, x - p) > 0
+    # inside.
+    du = np.roll(cu, -1, axis=0) - cu
+    dv = np.roll(cv, -1, axis=0) - cv
+    lines = np.stack([-dv, du, dv * cu - du * cv], axis=1)     # (4, 3, C, n)
+    box = np.stack([cu.min(0), cv.min(0), cu.max(0), cv.max(0)])
+    grid = (len(cameras), n_part, N_PARTS)
     return Footprints(
-        depth=np.where(front, depth, dt.type(np.inf)),
-        corners=np.stack(corners_u + corners_v).reshape((2, 4) + grid),
-        lines=np.stack(lines).reshape((4, 3) + grid),
-        box=np.stack(box),
-        in_front=front,
+        depth=np.where(front, depth, dt.type(np.inf)).reshape(grid),
+        corners=corners.reshape((2, 4) + grid),
+        lines=lines.reshape((4, 3) + grid),
+        box=box.reshape((4,) + grid),
+        in_front=front.reshape(grid),
     )
 
 
@@ -188,16 +222,16 @@ def outline_polygons(pose: BodyPose, shape: BodyShape, camera: Camera,
 
 
 def rasterise_parts(pose: BodyPose, shape: BodyShape, camera: Camera,
-                    parts: Sequence[int] | None = None, supersample: int = 4) -> np.ndarray:
+                    parts: Sequence[int] | None = None, supersample: int = 5) -> np.ndarray:
     """Reference rasterisation: ``(P, H, W)`` uint8, part index + 1 per pixel, 0 = no part.
 
     Each part's exact outline (:func:`outline_polygons`, convex hull) is filled with
     ``cv2.fillConvexPoly``, nearest parts drawn last (painter's order by the depth of the
     part centres, the model's z-buffer). ``fillConvexPoly`` also fills every pixel its
     boundary touches, which at full resolution would grow a 15 px limb by a pixel; so the
-    outlines are drawn on a canvas ``supersample`` times finer and each pixel takes the
-    sub-pixel nearest its centre (1 / (2 supersample) px off): the result is a point
-    sample at the pixel centres, the convention of ``hppf_ros.observe.sampling``. A loop
+    outlines are drawn on a canvas ``supersample`` (odd) times finer and each pixel takes
+    its centre sub-pixel: the result is a point sample at the pixel centres (the
+    convention of ``hppf_ros.observe.sampling``), grown by at most half a sub-pixel. A loop
     over particles and parts: for tests and overlays, not for the tracker's hot path.
     """
     polys = outline_polygons(pose, shape, camera)
@@ -206,6 +240,8 @@ def rasterise_parts(pose: BodyPose, shape: BodyShape, camera: Camera,
     depth = camera.world_to_camera(centres)[..., 2]
     parts = range(N_PARTS) if parts is None else parts
     s = int(supersample)
+    if s < 1 or s % 2 == 0:
+        raise ValueError(f"rasterise_parts: supersample must be odd and >= 1, got {s}")
     frac_bits = 2
     out = np.zeros((polys.shape[0], camera.height, camera.width), np.uint8)
     canvas = np.zeros((camera.height * s, camera.width * s), np.uint8)
