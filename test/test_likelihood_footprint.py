@@ -143,7 +143,7 @@ def test_candidate_pairs_are_nearer_and_overlapping():
     count = 0
     for cc in range(len(cams)):
         for pp in range(50):
-            for kk, part in enumerate(parts):
+            for part in parts:
                 for jj in range(N_PARTS):
                     bi, bj = fp.box[:, cc, pp, part], fp.box[:, cc, pp, jj]
                     overlap = (bj[0] < bi[2] and bi[0] < bj[2] and bj[1] < bi[3]

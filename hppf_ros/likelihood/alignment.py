@@ -39,7 +39,7 @@ from hppf_ros.observe import box_sums, pixel_index, take
 def grid(n_along: int, n_across: int) -> np.ndarray:
     """Bilinear corner coefficients ``(S, 4)`` of the cell centres of the sample grid.
 
-    Corner order is that of ``Footprints.corners``: a-, b-, b+, a+ (``s`` runs a -> b,
+    Corner order is that of ``Footprints.corners``: a-, a+, b+, b- (``s`` runs a -> b,
     ``t`` runs - -> +); sample ``i * n_across + j`` is cell ``(i, j)``.
     """
     if n_along < 1 or n_across < 1:
@@ -47,7 +47,7 @@ def grid(n_along: int, n_across: int) -> np.ndarray:
     s = (np.arange(n_along) + 0.5) / n_along
     t = (np.arange(n_across) + 0.5) / n_across
     s, t = (a.ravel() for a in np.meshgrid(s, t, indexing="ij"))
-    return np.stack([(1 - s) * (1 - t), s * (1 - t), s * t, (1 - s) * t], axis=-1)
+    return np.stack([(1 - s) * (1 - t), (1 - s) * t, s * t, s * (1 - t)], axis=-1)
 
 
 def samples(fp: Footprints, n_along: int, n_across: int
@@ -73,8 +73,8 @@ def samples(fp: Footprints, n_along: int, n_across: int
         """The 2D cross product of (corner k1 - corner k0) and (corner k3 - corner k2)."""
         return ((cu[k1] - cu[k0]) * (cv[k3] - cv[k2]) - (cv[k1] - cv[k0]) * (cu[k3] - cu[k2]))
 
-    # d/ds and d/dt at the corners a- (0), b- (1), b+ (2), a+ (3)
-    jac = np.stack([cross(0, 1, 0, 3), cross(0, 1, 1, 2), cross(3, 2, 1, 2), cross(3, 2, 0, 3)])
+    # cross(d/ds, d/dt) at the corners a- (0), a+ (1), b+ (2), b- (3)
+    jac = np.stack([cross(0, 3, 0, 1), cross(1, 2, 0, 1), cross(1, 2, 3, 2), cross(0, 3, 3, 2)])
     area = np.abs(interpolate(jac))
     area /= n_along * n_across
     return interpolate(cu), interpolate(cv), area
