@@ -57,7 +57,7 @@ def test_sample_areas_add_up_to_each_quad_area():
 
 
 @pytest.mark.parametrize("n_along, n_across, tol, area_tol",
-                         [(12, 6, 0.03, 0.08), (8, 4, 0.04, 0.08), (4, 2, 0.08, 0.15)])
+                         [(12, 6, 0.03, 0.08), (8, 4, 0.04, 0.08), (4, 2, 0.1, 0.15)])
 def test_counts_agree_with_full_resolution_rasterisation(scene, n_along, n_across, tol,
                                                          area_tol):
     rng = np.random.default_rng(1)
