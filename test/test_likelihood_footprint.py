@@ -63,6 +63,13 @@ def test_foreshortened_part_is_covered_by_its_caps():
     assert quad.sum() < 1.3 * exact.sum()
 
 
+def _points_first(values, lead=(1, 1, 1)):
+    """Pixel coordinates as an (N, C, P, K) array, the same points for every (c, p, k)."""
+    values = np.asarray(values, dtype=float)
+    return np.ascontiguousarray(np.broadcast_to(values.reshape((-1,) + (1,) * len(lead)),
+                                                (len(values),) + lead))
+
+
 def _side_scene():
     """Upright, arms hanging, facing +x; one camera exactly at the subject's left."""
     p = np.zeros(24)
@@ -82,15 +89,15 @@ def test_part_fully_behind_the_torso_is_all_covered():
     # measurement points: dense pixels of each part's exact outline
     labels = rasterise_parts(pose, SHAPE, cam, parts=[far])[0]
     rows, cols = np.nonzero(labels)
-    uv = np.stack([cols, rows], -1).astype(float)
-    cov = covered(fp, np.array([far]), uv[None, None, None, :, 0], uv[None, None, None, :, 1])
+    # points-first layout (N, C, P, K)
+    cov = covered(fp, np.array([far]), _points_first(cols), _points_first(rows))
+    assert cov.shape == (len(cols), 1, 1, 1)
     assert cov.mean() > 0.99
     # the arm on the camera's side and the torso itself are not hidden
     for part in (near, torso):
         labels = rasterise_parts(pose, SHAPE, cam, parts=[part])[0]
         rows, cols = np.nonzero(labels)
-        cov = covered(fp, np.array([part]), cols[None, None, None].astype(float),
-                      rows[None, None, None].astype(float))
+        cov = covered(fp, np.array([part]), _points_first(cols), _points_first(rows))
         if part == near:
             assert cov.mean() == 0.0
         else:
@@ -98,7 +105,7 @@ def test_part_fully_behind_the_torso_is_all_covered():
             zbuf = rasterise_parts(pose, SHAPE, cam)[0]
             hidden = zbuf[rows, cols] != torso + 1
             assert 0.1 < hidden.mean() < 0.6
-            assert np.mean(cov[0, 0, 0] == hidden) > 0.97
+            assert np.mean(cov[:, 0, 0, 0] == hidden) > 0.97
 
 
 def test_covered_matches_a_dense_rasterised_z_buffer():
@@ -116,10 +123,9 @@ def test_covered_matches_a_dense_rasterised_z_buffer():
                 own = rasterise_parts(forward_kinematics(params[p:p + 1], SHAPE), SHAPE, cam,
                                       parts=[k])[0] > 0
                 rows, cols = np.nonzero(own)
-                cov = covered(fp, np.array([k]), np.broadcast_to(cols.astype(float),
-                              (len(cams), 3, 1, len(cols))).copy(),
-                              np.broadcast_to(rows.astype(float),
-                              (len(cams), 3, 1, len(rows))).copy())[c, p, 0]
+                lead = (len(cams), 3, 1)
+                cov = covered(fp, np.array([k]), _points_first(cols, lead),
+                              _points_first(rows, lead))[:, c, p, 0]
                 truth = zbuf[p, rows, cols] != k + 1
                 agree += np.sum(cov == truth)
                 total += len(rows)

@@ -51,7 +51,7 @@ def test_sample_areas_add_up_to_each_quad_area():
     _, _, area = samples(fp, 5, 3)
     cu, cv = fp.corners
     shoelace = 0.5 * sum(cu[k] * cv[(k + 1) % 4] - cu[(k + 1) % 4] * cv[k] for k in range(4))
-    np.testing.assert_allclose(area.sum(-1), shoelace, rtol=1e-9)
+    np.testing.assert_allclose(area.sum(0), shoelace, rtol=1e-9)   # samples first
     coef = grid(5, 3)
     np.testing.assert_allclose(coef.sum(1), 1.0)
 

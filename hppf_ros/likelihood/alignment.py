@@ -52,21 +52,24 @@ def grid(n_along: int, n_across: int) -> np.ndarray:
 
 def samples(fp: Footprints, n_along: int, n_across: int
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Sample points ``u, v (C, P, 10, S)`` and their areas ``(C, P, 10, S)``, pixels.
+    """Sample points ``u, v (S, C, P, 10)`` and their areas ``(S, C, P, 10)``, pixels.
 
-    The Jacobian of the bilinear map is itself bilinear in ``(s, t)``, so it is
-    interpolated from its values at the four corners with the same coefficients as the
-    points, and the midpoint rule sums it exactly: the areas add up to the quad's area.
+    Samples first (the layout :func:`hppf_ros.likelihood.occlusion.covered` takes). The
+    Jacobian of the bilinear map is itself bilinear in ``(s, t)``, so it is interpolated
+    from its values at the four corners with the same coefficients as the points, and the
+    midpoint rule sums it exactly: the areas add up to the quad's area.
     """
     cu, cv = fp.corners                                     # (4, C, P, 10) each
+    grid_shape = cu.shape[1:]
     coef = grid(n_along, n_across).astype(cu.dtype)         # (S, 4)
+    col = coef.reshape(coef.shape + (1,) * len(grid_shape))  # (S, 4, 1, 1, 1)
 
     def interpolate(corner_values: np.ndarray) -> np.ndarray:
-        # four multiply-adds on (C, P, 10, S): no BLAS call (its threads fight over
-        # shared cores for a product this small)
-        out = corner_values[0][..., None] * coef[:, 0]
+        # four multiply-adds on (S, C, P, 10), inner loops over C P 10 (no BLAS call:
+        # its threads fight over shared cores for a product this small)
+        out = col[:, 0] * corner_values[0]
         for k in (1, 2, 3):
-            out += corner_values[k][..., None] * coef[:, k]
+            out += col[:, k] * corner_values[k]
         return out
 
     def cross(k0: int, k1: int, k2: int, k3: int) -> np.ndarray:
@@ -111,18 +114,18 @@ def counts(fp: Footprints, foregrounds: list[np.ndarray], integrals: list[np.nda
     ``foregrounds`` are the cameras' binary ``(H, W)`` uint8 masks, ``integrals`` their
     ``cv2.integral`` images.
     """
-    u, v, area = samples(fp, n_along, n_across)
+    u, v, area = samples(fp, n_along, n_across)              # (S, C, P, 10)
     owned = ~covered(fp, np.arange(N_PARTS), u, v)
-    n_cam, n_part = u.shape[:2]
+    n_cam, n_part = u.shape[1:3]
     F = np.empty((n_cam, n_part))
     A = np.empty((n_cam, n_part))
     I = np.empty((n_cam, n_part))  # noqa: E741 - the name of the intersection in the docstring
     for c, (mask, integral) in enumerate(zip(foregrounds, integrals, strict=True)):
-        flat, inside = pixel_index(np.stack([u[c], v[c]], axis=-1), mask.shape)
-        w = area[c] * (owned[c] & inside)
+        flat, inside = pixel_index(np.stack([u[:, c], v[:, c]], axis=-1), mask.shape)
+        w = area[:, c] * (owned[:, c] & inside)             # (S, P, 10)
         fg = take(mask, flat, inside)
-        A[c] = w.reshape(n_part, -1).sum(-1)
-        I[c] = (w * fg).reshape(n_part, -1).sum(-1)
+        A[c] = w.sum(axis=(0, 2))
+        I[c] = (w * fg).sum(axis=(0, 2))
         F[c] = box_sums(integral, model_boxes(fp.box[:, c], growth, mask.shape))
     return F, A, I
 

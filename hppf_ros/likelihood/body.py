@@ -148,6 +148,13 @@ class _Geometry:
     fp: Footprints
 
 
+def _covered_last(fp: Footprints, ids: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Visibility ``(C, P, K, N)`` of points ``uv (C, P, K, N, 2)`` (points-last layout)."""
+    u = np.moveaxis(uv[..., 0], -1, 0)
+    v = np.moveaxis(uv[..., 1], -1, 0)
+    return ~np.moveaxis(covered(fp, ids, u, v), 0, -1)
+
+
 class BodyLikelihood:
     """Likelihoods of ``(P, 24)`` particles given one frame's observations.
 
@@ -235,7 +242,7 @@ class BodyLikelihood:
         parts = np.arange(N_PARTS)
         pts = self._points(geo, parts)
         uv, valid = pts.uv[..., : self.n_interior, :], pts.valid[..., : self.n_interior]
-        visible = ~covered(geo.fp, parts, uv[..., 0], uv[..., 1])
+        visible = _covered_last(geo.fp, parts, uv)
         refs, ok = [], []
         for c, m in enumerate(maps):
             flat, inside = pixel_index(uv[c], m.shape, valid[c])
@@ -379,7 +386,7 @@ class BodyLikelihood:
         with self.timing("points"):
             pts = self._points(geo, ids)
         with self.timing("occlusion"):
-            visible = ~covered(geo.fp, ids, pts.uv[..., 0], pts.uv[..., 1])
+            visible = _covered_last(geo.fp, ids, pts.uv)
         with self.timing("sample"):
             fg, edge, labels = [], [], []
             for c, m in enumerate(maps):
@@ -409,7 +416,25 @@ class BodyLikelihood:
         return terms
 
     def _penalties(self, particles: np.ndarray, ids: np.ndarray) -> np.ndarray:
-        """``(1 - M) R = mean_cues r (1 - m)`` per camera, particle and part: ``(C, P, K)``."""
+        """``mean_cues [r (1 - m) + q (a - r)]`` per camera, particle and part: ``(C, P, K)``.
+
+        ``r (1 - m)`` is the paper's ``(1 - M) R``. ``q = likelihood.occluded_penalty``
+        charges the share ``a - r`` of a cue's points that a nearer part hides (``a`` = 1,
+        or for colour whether the part has a reference in that camera): with ``q = 0``
+        (the paper's reading) a hidden part costs nothing, so a limb that slides behind
+        the torso in most views scores better than the same limb where it really is, and
+        the filter learns to hide limbs (measured on the synthetic walk: the estimate's
+        left forearm, hidden in 3 of 4 views 280 mm from the truth, out-scored the true
+        pose by 3 nats).
+        """
         terms = self._terms(particles, ids)
-        total = sum(miss for _, miss in terms.values())
+        q = self.dtype.type(self.config.occluded_penalty)
+        total = None
+        for cue, (r, miss) in terms.items():
+            pen = miss
+            if q > 0:
+                avail = (self._reference_ok[:, None, ids].astype(self.dtype)
+                         if cue == "colour" else self.dtype.type(1))
+                pen = miss + q * np.maximum(avail - r, 0)
+            total = pen if total is None else total + pen
         return total / len(terms)

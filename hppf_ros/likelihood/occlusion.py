@@ -43,27 +43,36 @@ def candidate_pairs(fp: Footprints, parts: np.ndarray) -> tuple[np.ndarray, ...]
 
 
 def covered(fp: Footprints, parts: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Whether each point is inside a nearer part's footprint: ``(C, P, K, N)`` bool.
+    """Whether each point is inside a nearer part's footprint: ``(N, C, P, K)`` bool.
 
-    ``u, v (C, P, K, N)`` are image points (pixels) of the parts ``parts (K,)`` in each
-    camera (NaN points are never covered).
+    ``u, v (N, C, P, K)`` are image points (pixels) of the parts ``parts (K,)`` in each
+    camera, points first (NaN points are never covered). Points-first keeps NumPy's inner
+    loops running over the thousands of candidate pairs rather than a part's few dozen
+    points.
     """
-    n_cam, n_part, k_parts, n_pts = u.shape
-    out = np.zeros((n_cam, n_part, k_parts, n_pts), dtype=bool)
+    n_pts = u.shape[0]
+    grid = u.shape[1:]
+    out = np.zeros((n_pts, int(np.prod(grid))), dtype=bool)
     c, p, k, j = candidate_pairs(fp, np.asarray(parts))
-    if c.size == 0:
-        return out
-    pu = u[c, p, k]                                         # (A, N)
-    pv = v[c, p, k]
-    lines = fp.lines[:, :, c, p, j]                         # (4, 3, A)
-    inside = None
-    for edge in lines:                                      # 4 x (3, A)
-        form = edge[0, :, None] * pu
-        form += edge[1, :, None] * pv
-        form += edge[2, :, None]
-        inside = form if inside is None else np.minimum(inside, form, out=inside)
-    hit = inside > 0
-    key = (c * n_part + p) * k_parts + k
-    starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-    out.reshape(-1, n_pts)[key[starts]] = np.logical_or.reduceat(hit, starts, axis=0)
-    return out
+    if c.size:
+        key = np.ravel_multi_index((c, p, k), grid)
+        pu = u.reshape(n_pts, -1)[:, key]                   # (N, A)
+        pv = v.reshape(n_pts, -1)[:, key]
+        lines = fp.lines[:, :, c, p, j]                     # (4, 3, A)
+        inside = None
+        for edge in lines:                                  # 4 x (3, A)
+            form = edge[0] * pu
+            form += edge[1] * pv
+            form += edge[2]
+            inside = form if inside is None else np.minimum(inside, form, out=inside)
+        hit = inside > 0
+        # or-reduce the pairs of each (c, p, k) into ``out``. Groups are short (1.2 pairs
+        # on average), where ``logical_or.reduceat`` is slow; instead scatter by rank
+        # within the group: rank 0 assigns (keys unique), later ranks or in.
+        first = np.r_[True, key[1:] != key[:-1]]
+        rank = np.arange(key.size) - np.flatnonzero(first)[np.cumsum(first) - 1]
+        out[:, key[first]] = hit[:, first]
+        for r in range(1, int(rank.max()) + 1):
+            sel = rank == r
+            out[:, key[sel]] |= hit[:, sel]
+    return out.reshape(u.shape)
