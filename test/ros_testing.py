@@ -47,7 +47,8 @@ class Process:
                                      env=env, cwd=cwd)
 
     def output(self) -> str:
-        self._file.flush()
+        if not self._file.closed:
+            self._file.flush()
         return self.log.read_text()
 
     def wait(self, timeout: float) -> int:

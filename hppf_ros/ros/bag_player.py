@@ -215,7 +215,8 @@ class BagSource:
 class PlaybackClock:
     """The player's bag time: runs at ``rate`` from a monotonic wall clock, can pause.
 
-    Thread-safe: the play loop moves it, the /clock timer reads it.
+    Thread-safe: the play loop moves it, the /clock timer reads it. It starts paused at
+    ``bag_start_ns`` (``--delay`` and the lockstep start-up wait do not advance it).
     """
 
     def __init__(self, bag_start_ns: int, rate: float) -> None:
@@ -223,7 +224,7 @@ class PlaybackClock:
         self._lock = threading.Lock()
         self._bag_ref = bag_start_ns
         self._wall_ref = time.monotonic_ns()
-        self._paused_at: int | None = None
+        self._paused_at: int | None = bag_start_ns
 
     def now_ns(self) -> int:
         """Current bag time [ns]."""
@@ -310,7 +311,8 @@ class BagPlayer:
         self.args = args
         self.node = Node("hppf_bag_player")
         self.log = self.node.get_logger()
-        self.clock = PlaybackClock(source.start_time_ns, args.rate)
+        self.clock = PlaybackClock(source.start_time_ns + int(args.start_offset * 1e9),
+                                   args.rate)
         self.publishers: dict[str, Any] = {}
         for topic, (msgtype, profiles) in source.topic_types().items():
             cls = message_class(msgtype)
@@ -413,6 +415,7 @@ class BagPlayer:
                             f"lockstep: no {self.args.lockstep_topic} with stamp >= {stamp} "
                             f"within {self.args.lockstep_timeout:g} s; going on")
                     self.clock.resume()
+        self.clock.pause()  # /clock stays at the last message's time after the end
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -397,7 +397,8 @@ class TrackerNode(Node):
     def _publish(self, frame_set: Any, estimate: Any) -> None:
         stamp, world, body = frame_set.stamp_ns, self.params.world_frame, self.body_id
         pose = forward_kinematics(estimate.params, self.tracker.shape)
-        self._joint_states_publisher().publish(outputs.joint_state(estimate.params, stamp, world, body))
+        self._joint_states_publisher().publish(
+            outputs.joint_state(estimate.params, stamp, world, body))
         self.markers_pub.publish(outputs.markers(
             estimate.joints15, pose, self.tracker.shape, estimate.part_confidence, stamp,
             world, body, reset=self._reset_markers))

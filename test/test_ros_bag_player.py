@@ -1,0 +1,108 @@
+"""bag_player as a real process: lockstep, extrinsics relay, /clock, selection, bad bags."""
+
+import time
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseArray, TransformStamped
+from ros_testing import Probe, Process, make_synthetic_bag, player_command, stamp_ns
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image
+
+from hppf_ros.data.bag.reader import BagReader
+from hppf_ros.data.messages import transform_to_extrinsics
+from hppf_ros.ros import qos
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory):
+    return make_synthetic_bag(tmp_path_factory.mktemp("player"))
+
+
+@pytest.fixture(scope="module")
+def stamps(bag):
+    with BagReader(bag) as reader:
+        return sorted({stamp_ns(m) for _t, _b, m in reader.messages(["/C1/image_raw"])})
+
+
+def test_lockstep_waits_for_each_answer_and_relays_extrinsics(bag, stamps, tmp_path):
+    probe = Probe("lockstep_probe")
+    answer = probe.publisher(PoseArray, "/hppf_tracker/joints", qos.OUTPUT_QOS)
+    events = []
+
+    def on_image(msg):
+        stamp = stamp_ns(msg)
+        events.append(("image", stamp))
+
+        def reply():
+            time.sleep(0.3)  # a slow tracker
+            out = PoseArray()
+            out.header.stamp.sec, out.header.stamp.nanosec = divmod(stamp, 10**9)
+            events.append(("answer", stamp))
+            answer.publish(out)
+
+        import threading
+
+        threading.Thread(target=reply, daemon=True).start()
+
+    probe.node.create_subscription(Image, "/C1/image_raw", on_image, 10)
+    for topic in ("/C2/image_raw", "/C1/camera_info", "/C2/camera_info",
+                  "/ground_truth/joints"):
+        msg_type = {"image_raw": Image, "camera_info": CameraInfo}.get(topic.split("/")[-1],
+                                                                       PoseArray)
+        probe.subscribe(msg_type, topic)
+    for cam in ("C1", "C2"):
+        probe.subscribe(TransformStamped, f"/{cam}/extrinsics", qos.LATCHED_QOS)
+    player = Process(player_command(str(bag), "--lockstep", "--linger", "0"),
+                     tmp_path / "player.log")
+    try:
+        assert player.wait(timeout=60) == 0, player.output()
+    finally:
+        player.stop()
+    assert probe.wait_for(lambda m: len(events) >= 2 * len(stamps), 5)
+    probe.close()
+    # Strict alternation: no frame set goes out before the previous one was answered.
+    assert events == [e for s in stamps for e in (("image", s), ("answer", s))]
+    assert "0 lockstep timeout(s)" in player.output()
+    with BagReader(bag) as reader:
+        expected = reader.extrinsics()
+    for cam in ("C1", "C2"):
+        (tf,) = probe.got(f"/{cam}/extrinsics")
+        assert tf.header.frame_id == "world" and tf.child_frame_id == f"{cam}_optical_frame"
+        R, t = transform_to_extrinsics(tf, "test")
+        np.testing.assert_array_equal(R, expected[cam][0])
+        np.testing.assert_array_equal(t, expected[cam][1])
+
+
+def test_clock_topics_and_start_offset(bag, stamps, tmp_path):
+    probe = Probe("clock_probe")
+    probe.subscribe(Clock, "/clock", qos.CLOCK_QOS)
+    probe.subscribe(Image, "/C1/image_raw")
+    probe.subscribe(Image, "/C2/image_raw")
+    time.sleep(1.0)
+    player = Process(player_command(str(bag), "--clock", "50", "--rate", "0.5", "--delay", "1",
+                                    "--start-offset", "0.1", "--topics", "/C1/image_raw",
+                                    "--linger", "0.5"), tmp_path / "player.log")
+    try:
+        assert player.wait(timeout=60) == 0, player.output()
+    finally:
+        player.stop()
+    time.sleep(0.3)
+    c1 = [stamp_ns(m) for m in probe.got("/C1/image_raw")]
+    clocks = [m.clock.sec * 10**9 + m.clock.nanosec for m in probe.got("/clock")]
+    probe.close()
+    assert c1 == [s for s in stamps if s >= stamps[0] + 100_000_000]
+    assert probe.got("/C2/image_raw") == []  # not selected
+    assert len(clocks) > 10 and clocks == sorted(clocks)
+    assert stamps[0] + 100_000_000 <= clocks[0] and clocks[-1] <= stamps[-1] + 1_000_000_000
+
+
+def test_missing_and_corrupt_bags_fail_clearly(tmp_path):
+    missing = Process(player_command(str(tmp_path / "nope")), tmp_path / "missing.log")
+    assert missing.wait(timeout=30) == 2
+    assert "bag_player: error:" in missing.output() and "nope" in missing.output()
+    corrupt = tmp_path / "corrupt.mcap"
+    corrupt.write_bytes(b"\x89MCAP0\r\n" + b"garbage" * 100)
+    bad = Process(player_command(str(corrupt)), tmp_path / "corrupt.log")
+    assert bad.wait(timeout=30) == 2
+    assert "bag_player: error:" in bad.output() and "corrupt.mcap" in bad.output()
