@@ -65,6 +65,7 @@ RANGES: tuple[tuple[str, tuple[float, float]], ...] = (
     ("filter.lost_frames", (1, 1_000_000)),
     ("likelihood.sharpness", (1e-9, 1e9)),
     ("likelihood.contour_tolerance", (0.0, 1.0)),
+    ("likelihood.occluded_penalty", (0.0, 10.0)),
     ("likelihood.global_scale", (1e-9, 1e9)),
     ("likelihood.bbox_growth", (0.0, 100.0)),
     ("likelihood.global_samples_*", (1, 1000)),
