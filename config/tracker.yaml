@@ -56,6 +56,7 @@ hppf_tracker:
       velocity_gain: 0.0
       nudge_scale: 0.25
       level1_global: false
+      level1_parts: []
       global_weight: global_parts
       estimate_radius_m: 0.05
       apf_layers: 5
@@ -65,11 +66,12 @@ hppf_tracker:
       lost_confidence: 0.1
       lost_frames: 5
     likelihood:
-      sharpness: 0.2
+      sharpness: 0.1
       silhouette: true
       edges: true
       colour: true
       contour_tolerance: 0.5
+      occluded_penalty: 0.5
       global_scale: 0.25
       bbox_growth: 0.25
       global_samples_along: 8

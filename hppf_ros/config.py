@@ -101,8 +101,13 @@ class FilterConfig:
     this fraction of the last estimated frame-to-frame change (constant velocity; 0 = the
     paper's pure diffusion). ``level1_global``: level 1 (torso/global) is also weighed by the
     global likelihood G (the torso alone says little about where the body is; costs P more
-    body evaluations). ``nudge_scale``: the last partition of levels 2 and 3 also diffuses the
-    level-1 parameters by this fraction of their motion diffusion. ``global_weight``:
+    body evaluations). ``level1_parts``: body parts (``hppf_ros.model.shape.PART_NAMES``)
+    weighed at level 1 besides the torso, at the values the particles carry from the last
+    frame, e.g. the head and thighs, which hang from the torso and the pelvis and pin them
+    down where the torso's own large frustum barely moves its score (costs P part
+    evaluations per part; level 1 then resamples whole particles). ``nudge_scale``: the
+    last partition of levels 2 and 3 also diffuses the level-1 parameters by this fraction
+    of their motion diffusion. ``global_weight``:
     ``"global"`` weighs the global evaluation by pi(p) G(p) only (the paper),
     ``"global_parts"`` also by the partition likelihoods each particle carries from its
     levels (no extra evaluations). ``estimate_radius_m``: particles whose mean joint
@@ -117,6 +122,7 @@ class FilterConfig:
     velocity_gain: float = 0.0
     nudge_scale: float = 0.25
     level1_global: bool = False
+    level1_parts: list[str] = dataclasses.field(default_factory=list)
     global_weight: str = "global_parts"
     estimate_radius_m: float = 0.05
     apf_layers: int = 5
@@ -134,18 +140,21 @@ class LikelihoodConfig:
     ``sharpness``: s in ``lambda = exp(-(1 - M) R / s)`` per part and camera.
     ``silhouette`` / ``edges`` / ``colour``: which cues enter M and R (equal weights).
     ``contour_tolerance``: a surface-ring point counts for the edge cue with weight
-    ``1 - |normal . ray| / contour_tolerance`` (0 beyond). ``global_scale``: the 0.25 of
+    ``1 - |normal . ray| / contour_tolerance`` (0 beyond). ``occluded_penalty``: the miss
+    charged for each cue's share of points a nearer part hides (0 = the paper: hidden is
+    free, and limbs learn to hide behind the torso). ``global_scale``: the 0.25 of
     ``G = exp(-(miss / on) / global_scale)``; ``bbox_growth``: the model's bounding box is
     grown by this fraction of its size each way. ``global_samples_along`` /
     ``global_samples_across``: the per-part sample grid of the global term's area
     integrals. ``dtype``: ``float32`` (fast) or ``float64`` for the geometry and maps.
     """
 
-    sharpness: float = 0.2
+    sharpness: float = 0.1
     silhouette: bool = True
     edges: bool = True
     colour: bool = True
     contour_tolerance: float = 0.5
+    occluded_penalty: float = 0.5
     global_scale: float = 0.25
     bbox_growth: float = 0.25
     global_samples_along: int = 8

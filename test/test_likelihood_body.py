@@ -79,8 +79,9 @@ def test_likelihood_decreases_along_a_perturbation_path(likelihood, name, partit
     params[:, PARAM_INDEX[name]] += sign * steps
     ll = likelihood.log_partition(params, partition)
     # monotone up to the sampling noise of a few pixel-rounded points: never up by more
-    # than 0.2, always down over two steps, and clearly down overall
-    assert np.all(np.diff(ll) < 0.2), (name, ll)
+    # than a penalty of 0.05 (0.25 nats at sharpness 0.2; nats scale with 1 / sharpness),
+    # always down over two steps, and clearly down overall
+    assert np.all(np.diff(ll) < 0.05 / likelihood.config.sharpness), (name, ll)
     assert np.all(ll[2:] < ll[:-2]), (name, ll)
     assert ll[-1] < ll[0] - 1.5, (name, ll)
 
@@ -112,6 +113,31 @@ def test_relevance_of_a_part_hidden_behind_the_torso_is_zero():
     # the visible near arm matches well
     M, R = L.cue_terms(p[None], "left_upper_arm").combined()
     assert M[0, 0, 0] > 0.8
+
+
+def test_hidden_points_cost_the_occluded_penalty():
+    """Hidden is free with ``occluded_penalty = 0`` (the paper); else each hidden share costs q."""
+    p = np.zeros(24)
+    p[PARAM_INDEX["root_z"]] = 0.95
+    side = Camera.look_at("C1", np.array([0.0, 4.0, 1.1]), np.array([0.0, 0.0, 1.1]),
+                          656, 490, 765.0, 765.0, 328.0, 245.0)
+    cams = [side] + ring_cameras()[1:]
+    scene = render_scene(p, cams, seed=8)
+    logs = {}
+    for q in (0.0, 0.5):
+        L = BodyLikelihood(SHAPE, cams, LikelihoodConfig(occluded_penalty=q))
+        L.set_observations(scene.observations)
+        L.set_reference_colours(p)
+        logs[q] = L.log_parts(p[None], ["right_upper_arm", "left_upper_arm"])[0]
+    terms = L.cue_terms(p[None], ["right_upper_arm", "left_upper_arm"])
+    ok = L._reference_ok[:, [PART_INDEX["right_upper_arm"], PART_INDEX["left_upper_arm"]]]
+    hidden = ((1 - terms.relevance["silhouette"][:, 0]) + (1 - terms.relevance["edge"][:, 0])
+              + ok * (1 - terms.relevance["silhouette"][:, 0])) / 3          # (C, 2)
+    expected = -0.5 * hidden.sum(0) / L.config.sharpness
+    np.testing.assert_allclose(logs[0.5] - logs[0.0], expected, rtol=1e-4, atol=1e-4)
+    # the arm hidden in the side view now pays there, the visible one hardly at all
+    assert hidden[0, 0] > 0.6 and hidden[0, 1] < 0.05
+    assert logs[0.5][0] < logs[0.0][0] - 0.3 / L.config.sharpness
 
 
 def test_batched_evaluation_equals_one_particle_at_a_time(likelihood):
@@ -194,7 +220,8 @@ def test_cues_can_be_switched(scene):
     # equal weights: the full penalty is the mean of the single-cue penalties
     np.testing.assert_allclose(L.log_partition(params, "left_leg"),
                                sum(only.values()) / 3, rtol=1e-5)
-    sharp = BodyLikelihood(SHAPE, scene.cameras, LikelihoodConfig(sharpness=0.1))
+    sharp = BodyLikelihood(SHAPE, scene.cameras,
+                           LikelihoodConfig(sharpness=LikelihoodConfig().sharpness / 2))
     sharp.set_observations(scene.observations)
     sharp.set_reference_colours(scene.pose)
     np.testing.assert_allclose(sharp.log_partition(params, "left_leg"),

@@ -3,7 +3,8 @@
 Comparisons between filters are fair only at an equal number of likelihood evaluations
 (the likelihood is where the time goes). Per frame with P particles (see the filters):
 
-* HPPF: every part once at its level + the global evaluation: ``10 P`` part, ``P`` body;
+* HPPF: every part once at its level + the global evaluation: ``10 P`` part, ``P`` body,
+  plus ``P`` part evaluations per part of ``filter.level1_parts`` (weighed again at level 1);
 * APF with L layers: the whole-body likelihood each layer: ``10 P L`` part, ``P L`` body;
 * SIR: the whole-body likelihood once: ``10 P`` part, ``P`` body.
 
@@ -26,10 +27,16 @@ def _rounds(algorithm: str, layers: int) -> int:
     return layers if algorithm == "apf" else 1
 
 
-def evaluations_per_frame(algorithm: str, particles: int, layers: int = 5) -> Evaluations:
-    """Likelihood evaluations one filter step spends (``layers`` only matters for the APF)."""
+def evaluations_per_frame(algorithm: str, particles: int, layers: int = 5,
+                          level1_parts: int = 0) -> Evaluations:
+    """Likelihood evaluations one filter step spends.
+
+    ``layers`` only matters for the APF, ``level1_parts`` (the number of
+    ``filter.level1_parts``) only for the HPPF.
+    """
     n = particles * _rounds(algorithm, layers)
-    return Evaluations(part=N_PARTS * n, body=n)
+    extra = particles * level1_parts if algorithm == "hppf" else 0
+    return Evaluations(part=N_PARTS * n + extra, body=n)
 
 
 def particles_for_budget(algorithm: str, budget: Evaluations | int, layers: int = 5) -> int:

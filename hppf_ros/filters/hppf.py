@@ -57,6 +57,7 @@ GLOBAL_WEIGHTS = ("global", "global_parts")
 _PARTITION_POS: dict[str, int] = {x: i for i, x in enumerate(PARTITIONS)}
 _LEVEL1 = LEVEL_PARTITIONS[LEVELS[0]][0]
 _TORSO = _PARTITION_POS[_LEVEL1]
+_LEVEL1_PART = "torso"
 
 
 def nudged_columns(level: int) -> np.ndarray:
@@ -82,16 +83,30 @@ class HPPF(ParticleFilter):
     def weigh_partition(self, particles: np.ndarray, partition: str,
                         extra_columns: np.ndarray, count: Evaluations) -> tuple[np.ndarray,
                                                                                np.ndarray]:
-        """``(log weight, log likelihood)`` of one partition: prior(columns) x lambda_x."""
-        log_lik = np.asarray(self.likelihood.log_partition(particles, partition), float)
-        count.part += particles.shape[0] * PARTS_IN_PARTITION[partition]
+        """``(log weight, log lambda_x)`` of one partition: prior(columns) x evidence.
+
+        The evidence is lambda_x, times at level 1 the ``filter.level1_parts`` and (with
+        ``filter.level1_global``) G; the second value is lambda_x alone, what the
+        partition carries to the global evaluation (the extra parts are weighed again at
+        their own levels).
+        """
+        extra_parts = list(self.config.level1_parts) if partition == _LEVEL1 else []
+        if extra_parts:
+            per_part = np.asarray(self.likelihood.log_parts(
+                particles, [_LEVEL1_PART, *extra_parts]), float)
+            count.part += particles.shape[0] * per_part.shape[1]
+            log_lik, evidence = per_part[:, 0], per_part.sum(axis=1)
+        else:
+            log_lik = np.asarray(self.likelihood.log_partition(particles, partition), float)
+            count.part += particles.shape[0] * PARTS_IN_PARTITION[partition]
+            evidence = log_lik
         if partition == _LEVEL1 and self.config.level1_global:
-            log_lik = log_lik + np.asarray(self.likelihood.log_global(particles), float)
+            evidence = evidence + np.asarray(self.likelihood.log_global(particles), float)
             count.body += particles.shape[0]
         log_pr = np.log(np.maximum(partition_prior(particles, partition), 1e-300))
         if extra_columns.size:
             log_pr = log_pr + log_prior(particles, extra_columns)
-        return log_pr + log_lik, log_lik
+        return log_pr + evidence, log_lik
 
     def run_level(self, particles: np.ndarray, level: int, history: np.ndarray | None,
                   rng: np.random.Generator, carried: np.ndarray, count: Evaluations,
@@ -128,8 +143,13 @@ class HPPF(ParticleFilter):
                                            self.config.survival)
                 self.last_indices[x] = idx
                 self.last_log_weights[x] = log_w
-                resample_columns(out, src, np.concatenate([PARTITION_INDEX[x], extra_cols]),
-                                 idx)
+                if x == _LEVEL1 and self.config.level1_parts:
+                    # the weights judged the carried limbs too: keep particles whole
+                    out = src[idx].copy()
+                    carried[:] = carried[idx]
+                else:
+                    resample_columns(out, src, np.concatenate([PARTITION_INDEX[x], extra_cols]),
+                                     idx)
                 if extra_cols.size:
                     carried[:, _TORSO] = carried[idx, _TORSO]
                 carried[:, _PARTITION_POS[x]] = log_lik[idx]
