@@ -7,6 +7,7 @@ installed tree is then checked against what ament_index_python and ros2run expec
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -18,7 +19,9 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 PKG = "hppf_ros"
-CONSOLE_SCRIPTS = ["hppf"]
+# The console scripts setup.py declares (read from its source, so a new one is checked too).
+CONSOLE_SCRIPTS = sorted(re.findall(r'"(\w+) = hppf_ros[\w.]*:main"', (REPO / "setup.py").read_text()))
+assert {"hppf", "tracker_node", "bag_player"} <= set(CONSOLE_SCRIPTS)
 # Added to the temporary copies of config/ and launch/ so the install rules are exercised
 # even while the repository's directories are still empty.
 PROBES = {"config": "zz_packaging_probe.yaml", "launch": "zz_packaging_probe.launch.py"}
