@@ -1,7 +1,9 @@
 """``hppf humaneva2bag``: convert a HumanEva sequence into a rosbag2 bag (MCAP by default).
 
 Example: ``hppf humaneva2bag ~/HumanEva-II --subject S2 --action Combo --trial 1
---out s2_combo1`` writes every third 60 Hz frame (20 frame sets per second) of C1..C4.
+--out s2_combo1`` writes every third 60 Hz frame (20 frame sets per second) of C1..C4,
+with the first 10 empty-room background frames of each camera on ``/<cam>/background``
+(``--background-frames N``, ``all``, or 0 for none).
 See ``hppf_ros.data.bag.humaneva2bag`` for what the bag holds.
 """
 
@@ -34,9 +36,26 @@ def register(subparsers: Any) -> None:
                    help="comma-separated cameras, e.g. C1,C2 (default: all of the sequence)")
     p.add_argument("--frames", default=None, metavar="A:B",
                    help="inclusive synchronised frame ids, A: or :B allowed (default: all)")
+    p.add_argument("--background-frames", type=_frame_count, default=10, metavar="N",
+                   help="background frames per camera on /<cam>/background: N (default 10), "
+                        "'all', or 0 for none")
     p.add_argument("--force", action="store_true", help="replace an existing --out bag")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=run)
+
+
+def _frame_count(text: str) -> int | None:
+    """``--background-frames``: a count >= 0, or ``all`` (None)."""
+    if text.strip().lower() == "all":
+        return None
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a frame count or 'all', got {text!r}") \
+            from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"expected a frame count >= 0 or 'all', got {n}")
+    return n
 
 
 def run(args: argparse.Namespace) -> int:
@@ -53,14 +72,16 @@ def run(args: argparse.Namespace) -> int:
                                     cameras=cameras)
         report = convert_sequence(sequence, args.out, storage=args.storage, step=args.step,
                                   first=first, last=last, force=args.force,
-                                  progress=not args.no_progress)
+                                  progress=not args.no_progress,
+                                  background_frames=args.background_frames)
     except (HumanEvaError, BagError, ValueError, OSError) as err:
         print(f"hppf humaneva2bag: error: {err}", file=sys.stderr)
         return 1
     written = report.frames_written
     print(f"{report.path}: {len(written)} frame sets (frames {written[0]}..{written[-1]}, "
           f"step {args.step}), {report.ground_truth_frames} with ground truth, "
-          f"{len(report.frames_skipped)} skipped, {report.storage}, {report.seconds:.1f} s",
+          f"{len(report.frames_skipped)} skipped, background frames "
+          f"{report.background_frames or 'none'}, {report.storage}, {report.seconds:.1f} s",
           file=sys.stderr)
     if report.frames_skipped:
         print(f"skipped frames (unreadable images): "

@@ -11,7 +11,14 @@ What the bag holds (names in ``topics``):
   the sequence has mocap, only for frames with valid ground truth. Pose ``i`` is joint
   ``hppf_ros.joints.JOINT_NAMES[i]``: pelvis, thorax, left shoulder/elbow/wrist, right
   shoulder/elbow/wrist, left hip/knee/ankle, right hip/knee/ankle, head (also recorded in
-  ``custom_data`` ``joint_order``).
+  ``custom_data`` ``joint_order``);
+* ``/<cam>/background`` (sensor_msgs/Image, rgb8, ``<cam>_optical_frame``): the first
+  ``background_frames`` (default 10; None = all, 0 = none) of the camera's empty-room
+  recordings, in recording order, all stamped and bag-timed ``topics.BACKGROUND_LEAD_NS``
+  (1 ms) before the first frame, QoS reliable + transient-local with depth = their number
+  (``topics.background_qos``), so ``hppf track`` and the tracker node get HumanEva's Gaussian
+  background model from the bag alone. ``custom_data`` ``background_frames`` is JSON
+  ``{cam: n}``; a sequence without recordings gets a warning and no background topics.
 
 Time: every message of frame ``F`` carries header stamp = bag time =
 ``HUMANEVA_EPOCH_NS + round((F - 1) / 60 s)`` in integer ns (``topics.frame_stamp_ns``), so
@@ -34,12 +41,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from hppf_ros import __version__
 from hppf_ros.data.bag import topics as tp
 from hppf_ros.data.bag.codec import build
 from hppf_ros.data.bag.progress import Progress
 from hppf_ros.data.bag.writer import AtomicBagWriter
-from hppf_ros.data.humaneva.errors import FrameReadError
+from hppf_ros.data.humaneva.errors import FrameReadError, HumanEvaError
 from hppf_ros.data.messages import (
     camera_info_message_fields,
     image_fields,
@@ -56,6 +65,10 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
+#: Background frames per camera written by default: enough for a stable per-pixel mean and
+#: variance (the synthetic sequences record 10), few enough to keep bags small.
+DEFAULT_BACKGROUND_FRAMES = 10
+
 
 @dataclass
 class ConversionReport:
@@ -66,6 +79,7 @@ class ConversionReport:
     frames_written: list[int] = field(default_factory=list)
     frames_skipped: list[tuple[int, str]] = field(default_factory=list)
     ground_truth_frames: int = 0
+    background_frames: dict[str, int] = field(default_factory=dict)
     message_counts: dict[str, int] = field(default_factory=dict)
     seconds: float = 0.0
 
@@ -181,6 +195,72 @@ def write_frame_sets(writer: AtomicBagWriter, cameras: Sequence[Camera],
     return report
 
 
+class _Head(Sequence[np.ndarray]):
+    """The first ``n`` items of a lazy frame sequence, still lazy (recordings can be long)."""
+
+    def __init__(self, frames: Sequence[np.ndarray], n: int | None) -> None:
+        self.frames = frames
+        self.n = len(frames) if n is None else min(n, len(frames))
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __getitem__(self, i):  # type: ignore[override]
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(self.n))]
+        if not -self.n <= i < self.n:
+            raise IndexError(i)
+        return self.frames[i % self.n]
+
+
+def select_backgrounds(sequence: HumanEvaSequence, cameras: Sequence[Camera],
+                       limit: int | None = DEFAULT_BACKGROUND_FRAMES
+                       ) -> dict[str, Sequence[np.ndarray]]:
+    """The first ``limit`` (None: all) background frames of each camera, read lazily.
+
+    A camera without recordings is left out with a warning (the trackers then use the
+    adaptive model for it).
+    """
+    if limit is not None and limit < 0:
+        raise ValueError(f"background frames: expected >= 0 (or all), got {limit}")
+    if limit == 0:
+        return {}
+    out: dict[str, Sequence[np.ndarray]] = {}
+    for cam in cameras:
+        try:
+            frames = _Head(sequence.background(cam.name), limit)
+        except HumanEvaError as err:
+            log.warning("camera %s: no background frames written (%s)", cam.name, err)
+            continue
+        if len(frames):
+            out[cam.name] = frames
+    return out
+
+
+def write_backgrounds(writer: AtomicBagWriter, cameras: Sequence[Camera],
+                      backgrounds: Mapping[str, Sequence[np.ndarray]], stamp_ns: int,
+                      report: ConversionReport) -> None:
+    """Write each camera's frames on ``/<cam>/background`` at ``stamp_ns`` (header = bag time).
+
+    The recorded QoS depth is the number of frames, so a latched replay keeps every one. A
+    frame whose size is not the camera's is a ``ValueError`` (no bag is left).
+    """
+    by_name = {c.name: c for c in cameras}
+    for name, frames in backgrounds.items():
+        cam = by_name[name]
+        topic = tp.background_topic(name)
+        conn = writer.add_connection(topic, tp.IMAGE_TYPE, tp.background_qos(len(frames)))
+        frame_id = tp.optical_frame(name)
+        for k, frame in enumerate(frames):
+            if frame.shape != (cam.height, cam.width, 3) or frame.dtype != np.uint8:
+                raise ValueError(f"camera {name}: background frame {k} is {frame.shape} "
+                                 f"{frame.dtype}, expected ({cam.height}, {cam.width}, 3) "
+                                 f"uint8 like its images")
+            writer.write_fields(conn, stamp_ns, image_fields(frame, stamp_ns, frame_id))
+        report.message_counts[topic] = len(frames)
+        report.background_frames[name] = len(frames)
+
+
 def conversion_custom_data(sequence: HumanEvaSequence, frames: Sequence[int], step: int,
                            report: ConversionReport) -> dict[str, str]:
     """The ``custom_data`` strings of a converted bag (lists and dicts as JSON)."""
@@ -202,6 +282,7 @@ def conversion_custom_data(sequence: HumanEvaSequence, frames: Sequence[int], st
         "frames_skipped": len(report.frames_skipped),
         "skipped_frames": json.dumps([f for f, _ in report.frames_skipped]),
         "ground_truth_frames": report.ground_truth_frames,
+        "background_frames": json.dumps(report.background_frames),
         "stamp_epoch_ns": tp.HUMANEVA_EPOCH_NS,
         "frame_rate_hz": tp.HUMANEVA_FRAME_RATE_HZ,
         "stamp_convention": "header.stamp = bag time = stamp_epoch_ns + round((F - 1) * 1e9 "
@@ -217,17 +298,23 @@ def conversion_custom_data(sequence: HumanEvaSequence, frames: Sequence[int], st
 def convert_sequence(sequence: HumanEvaSequence, out: str | os.PathLike[str], *,
                      storage: str = "mcap", step: int = 3, first: int | None = None,
                      last: int | None = None, force: bool = False,
-                     progress: bool = True) -> ConversionReport:
+                     progress: bool = True,
+                     background_frames: int | None = DEFAULT_BACKGROUND_FRAMES
+                     ) -> ConversionReport:
     """Write ``sequence`` (frames ``first..last``, every ``step``-th) as a bag at ``out``.
 
+    ``background_frames``: empty-room frames per camera to include (None: all, 0: none).
     The bag appears only when complete; an existing ``out`` is refused unless ``force``.
     """
     frames = select_frames(sequence.frame_ids, step, first, last)
     cameras = _cameras_in_order(sequence)
+    backgrounds = select_backgrounds(sequence, cameras, background_frames)
     started = time.monotonic()
     bar = Progress(len(frames), f"humaneva2bag {Path(out).name}") if progress else None
     with AtomicBagWriter(out, storage=storage, force=force) as writer:
         report = ConversionReport(path=writer.path, storage=storage)
+        write_backgrounds(writer, cameras, backgrounds,
+                          tp.frame_stamp_ns(frames[0]) - tp.BACKGROUND_LEAD_NS, report)
         try:
             write_frame_sets(writer, cameras,
                              readable_frame_sets(sequence, frames, report.frames_skipped, bar),

@@ -4,7 +4,8 @@ Everything downstream of a bag (offline tracking, benchmarks, the tests of the n
 through ``BagReader`` so that the camera model seen offline is exactly the one the node
 builds from the same messages: intrinsics from each ``/<cam>/camera_info``, extrinsics
 from ``/tf_static`` (world -> ``<cam>_optical_frame``, several TFMessages merged by child
-frame, later wins, as tf2 does), ground truth from ``/ground_truth/joints`` when present.
+frame, later wins, as tf2 does), ground truth from ``/ground_truth/joints`` when present,
+background frames from ``/<cam>/background`` (``backgrounds``).
 
 Frame sets are grouped by header stamp (ExactTime semantics): a set is emitted once the
 bag time has moved past the messages that completed it, so the order of messages sharing
@@ -337,6 +338,31 @@ class BagReader:
             cache[name] = (key, cam)
             return cam
         return hit[1]
+
+    def backgrounds(self) -> dict[str, list[np.ndarray]]:
+        """``{camera: [(H, W, 3) uint8 RGB, ...]}`` from every ``/<cam>/background`` topic.
+
+        Frames in bag order, decoded exactly as the images (``image_to_array``), so a
+        Gaussian background model learnt from them equals the one learnt from the HumanEva
+        recordings they came from. Frames of one camera that differ in size are a
+        ``BagError``; cameras without the topic are absent (``{}`` for older bags).
+        """
+        topics = {t: c for t in self._by_topic
+                  if (c := tp.camera_of_background_topic(t)) is not None}
+        out: dict[str, list[np.ndarray]] = {}
+        for topic, t_ns, msg in self.messages(list(topics)):
+            try:
+                frame = image_to_array(msg, topic)
+            except MessageError as err:
+                raise BagError(f"{self.path}: {err} (at {t_ns} ns)") from err
+            frames = out.setdefault(topics[topic], [])
+            if frames and frame.shape != frames[0].shape:
+                raise BagError(f"{self.path}: {topic} at {t_ns} ns: frame {len(frames)} is "
+                               f"{frame.shape[1]}x{frame.shape[0]}, the first was "
+                               f"{frames[0].shape[1]}x{frames[0].shape[0]}")
+            frames.append(frame)
+        order = {c: i for i, c in enumerate(self.camera_names)}
+        return dict(sorted(out.items(), key=lambda kv: (order.get(kv[0], len(order)), kv[0])))
 
     def ground_truth(self) -> dict[int, np.ndarray]:
         """``{header stamp ns: (15, 3) joints m}`` of ``/ground_truth/joints`` (no images)."""

@@ -4,6 +4,14 @@ Per camera ``<cam>``: ``/<cam>/image_raw`` (sensor_msgs/Image, rgb8) and its sib
 ``/<cam>/camera_info`` (plumb_bob), both with ``header.frame_id = <cam>_optical_frame``.
 Extrinsics live once in ``/tf_static`` (world -> ``<cam>_optical_frame``), ground truth in
 ``/ground_truth/joints``. Names are absolute in bags; the node remaps as it likes.
+
+``/<cam>/background`` (sensor_msgs/Image, rgb8, ``frame_id`` ``<cam>_optical_frame``): the
+camera's empty-room frames, for HumanEva's Gaussian background model. All of a camera's
+frames carry one stamp and bag time, 1 ms before the first frame set, and the topic is
+recorded reliable + transient-local with depth = the number of frames, so a replay
+re-offers them latched and a tracker that joins late still receives every one (without
+them it would fall back to the adaptive model, blind for its warm-up frames). How many
+frames each camera got is in ``custom_data`` ``background_frames`` (JSON ``{cam: n}``).
 """
 
 from __future__ import annotations
@@ -32,6 +40,9 @@ POSE_ARRAY_TYPE = "geometry_msgs/msg/PoseArray"
 _OPTICAL_SUFFIX = optical_frame_id("")
 _IMAGE_SUFFIX = "/image_raw"
 _INFO_SUFFIX = "/camera_info"
+_BACKGROUND_SUFFIX = "/background"
+#: Background frames are stamped (and bag-timed) this long before the first frame set.
+BACKGROUND_LEAD_NS = 1_000_000
 
 #: Time base of HumanEva bags: frame ``F`` (60 Hz synchronised id) is stamped
 #: ``HUMANEVA_EPOCH_NS + round((F - 1) * 1e9 / 60)``. The base is 1e9 s (2001-09-09) and not 0,
@@ -51,11 +62,25 @@ def camera_info_topic(camera: str) -> str:
     return f"/{camera}{_INFO_SUFFIX}"
 
 
+def background_topic(camera: str) -> str:
+    """``/<camera>/background``."""
+    return f"/{camera}{_BACKGROUND_SUFFIX}"
+
+
+def _camera_of(topic: str, suffix: str) -> str | None:
+    if topic.startswith("/") and topic.endswith(suffix) and topic.count("/") == 2:
+        return topic[1 : -len(suffix)]
+    return None
+
+
 def camera_of_image_topic(topic: str) -> str | None:
     """The camera name of an ``/<cam>/image_raw`` topic, or None for any other topic."""
-    if topic.startswith("/") and topic.endswith(_IMAGE_SUFFIX) and topic.count("/") == 2:
-        return topic[1 : -len(_IMAGE_SUFFIX)]
-    return None
+    return _camera_of(topic, _IMAGE_SUFFIX)
+
+
+def camera_of_background_topic(topic: str) -> str | None:
+    """The camera name of an ``/<cam>/background`` topic, or None for any other topic."""
+    return _camera_of(topic, _BACKGROUND_SUFFIX)
 
 
 #: ``<camera>_optical_frame`` (REP-103: z forward, x right, y down); the camera module's name.
@@ -109,3 +134,13 @@ TF_STATIC_QOS = _qos(1, QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL)
 #: Images, camera_info and ground truth: rosbag2's playback default (reliable, volatile,
 #: keep-last 10); the tracker subscribes best-effort, which matches a reliable publisher.
 STREAM_QOS = _qos(10, QosReliability.RELIABLE, QosDurability.VOLATILE)
+
+
+def background_qos(frames: int) -> Qos:
+    """``/<cam>/background`` of ``frames`` frames: reliable, transient-local, depth ``frames``.
+
+    Latched with room for every frame, so a replay keeps them all for late joiners.
+    """
+    if frames < 1:
+        raise ValueError(f"background QoS: need at least 1 frame, got {frames}")
+    return _qos(frames, QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL)
