@@ -66,3 +66,47 @@ def test_track_reports_bad_input(bag, tmp_path, capsys):
     np.save(bad, np.zeros((3, 3)))
     assert main(["track", str(bag), "--init", str(bad), "--quiet"]) == 2
     assert "pose.npy" in capsys.readouterr().err
+
+
+def _track_joints(bag, out, *extra):
+    """``hppf track`` (3 frame sets, 30 particles): (joints per frame set, summary)."""
+    js = out.with_suffix(".json")
+    assert main(["track", str(bag), "--particles", "30", "--seed", "3", "--frames", "3",
+                 "--out", str(out), "--json", str(js), "--quiet", *extra]) == 0
+    with BagReader(out) as res:
+        joints = [pose_array_to_joints(m, "j") for _, _, m in
+                  res.messages(["/hppf_tracker/joints"])]
+    return np.stack(joints), json.loads(js.read_text())
+
+
+def test_track_uses_the_bags_background_frames_first(bag, tmp_path):
+    root = default_sequence()
+    seq = HumanEvaSequence(root, "S2", "Combo", 1)
+    bare, few = tmp_path / "bare.bag", tmp_path / "few.bag"
+    convert_sequence(seq, bare, step=3, first=1, last=7, progress=False, background_frames=0)
+    convert_sequence(seq, few, step=3, first=1, last=7, progress=False, background_frames=3)
+    with BagReader(bag) as b:
+        carried = b.backgrounds()
+    assert {c: len(f) for c, f in carried.items()} == {c: 10 for c in seq.camera_names}
+    for cam in seq.camera_names:   # all of the tree's frames, so both models are the same
+        np.testing.assert_array_equal(np.stack(carried[cam]), np.stack(list(seq.background(cam))))
+
+    from_bag, s_bag = _track_joints(bag, tmp_path / "a")
+    from_root, s_root = _track_joints(bare, tmp_path / "b", "--background", str(root))
+    from_source, s_source = _track_joints(bare, tmp_path / "c")
+    adaptive, s_adaptive = _track_joints(bag, tmp_path / "d", "--adaptive-background")
+    cams = seq.camera_names
+    assert s_bag["background_sources"] == dict.fromkeys(cams, "bag")
+    assert s_root["background_sources"] == dict.fromkeys(cams, "--background")
+    assert s_source["background_sources"] == dict.fromkeys(cams, "source_root")
+    assert s_adaptive["background_sources"] == dict.fromkeys(cams, "adaptive")
+    assert s_adaptive["background"] == "adaptive" and s_bag["background"] == "recorded"
+    np.testing.assert_array_equal(from_bag, from_root)
+    np.testing.assert_array_equal(from_bag, from_source)
+    assert np.abs(from_bag[1:] - adaptive[1:]).max() > 1e-6   # the model matters
+
+    # The bag's 3 frames win over the tree's 10 given with --background.
+    few_root, s_few = _track_joints(few, tmp_path / "e", "--background", str(root))
+    few_alone, _ = _track_joints(few, tmp_path / "f")
+    assert s_few["background_sources"] == dict.fromkeys(cams, "bag")
+    np.testing.assert_array_equal(few_root, few_alone)

@@ -9,13 +9,15 @@ Frame sets are read from the bag (``hppf_ros.data.bag``). The tracker starts at 
 frame set's ground truth (``/ground_truth/joints``) unless ``--init`` names a ``.npy`` or
 ``.json`` file with 15 joints ``(15, 3)`` in metres or 24 parameters.
 
-Background models: bags carry no background recordings, so ``hppf track`` looks for them
-in the HumanEva tree the bag was converted from: ``--background ROOT`` (a data set root
-holding ``<subject>/Background/...``), else the ``source_root`` that ``hppf humaneva2bag``
-recorded in the bag's metadata if it still exists (the default demo: the synthetic
-sequence's cache folder). Subject, action and trial come from the bag's metadata. Without
-background frames (or with ``--adaptive-background``) each camera uses the adaptive
-OpenCV model, which needs ``observe.adaptive_warmup_frames`` frames to settle.
+Background models (``resolve_backgrounds``, per camera, first found wins): the frames the
+bag carries on ``/<cam>/background`` (``hppf humaneva2bag`` writes them), so the offline
+run and the tracker node replaying the same bag learn the same Gaussian model; else the
+HumanEva tree the bag was converted from: ``--background ROOT`` (a data set root holding
+``<subject>/Background/...``), else the ``source_root`` that ``hppf humaneva2bag`` recorded
+in the bag's metadata if it still exists. Subject, action and trial come from the bag's
+metadata. Without background frames (or with ``--adaptive-background``) a camera uses the
+adaptive OpenCV model, which needs ``observe.adaptive_warmup_frames`` frames to settle.
+The summary's ``background_sources`` says which source each camera used.
 
 The result bag (written atomically: no partial bag on error or Ctrl-C) has, per estimate,
 stamped with its frame set's stamp: ``/hppf_tracker/joints`` (geometry_msgs/PoseArray, the
@@ -71,7 +73,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--seed", type=int, default=None, help="random seed (default 0)")
     p.add_argument("--frames", type=int, default=None, help="track only the first N frame sets")
     p.add_argument("--background", type=Path, default=None,
-                   help="HumanEva data set root with the sequence's background recordings")
+                   help="HumanEva data set root with the sequence's background recordings "
+                        "(for cameras whose frames the bag does not carry)")
     p.add_argument("--adaptive-background", action="store_true",
                    help="use the adaptive background model even if recordings exist")
     p.add_argument("--body-id", default=DEFAULT_BODY_ID, help="REP-155 body id")
@@ -107,8 +110,34 @@ def load_pose(path: Path) -> np.ndarray:
     return pose
 
 
+def resolve_backgrounds(bag: Any, root: Path | None, cameras: list[str]
+                        ) -> tuple[dict[str, Any], dict[str, str]]:
+    """Background frames per camera, and where each came from: bag, --background, source_root.
+
+    Cameras with none are absent from both dicts (they use the adaptive model). The bag's
+    ``/<cam>/background`` frames come first: they are what the tracker node gets when the
+    bag is replayed. Cameras the bag has none for are looked up in the HumanEva
+    tree ``root``, else in the ``source_root`` the bag recorded, if it still exists. An
+    explicit ``root`` without recordings for those cameras is a ``TrackCommandError``.
+    """
+    recorded = bag.backgrounds()
+    frames = {cam: recorded[cam] for cam in cameras if cam in recorded}
+    sources = dict.fromkeys(frames, "bag")
+    missing = [cam for cam in cameras if cam not in frames]
+    if missing:
+        tree = _tree_backgrounds(bag, root, missing)
+        frames.update(tree)
+        sources.update(dict.fromkeys(tree, "source_root" if root is None else "--background"))
+    return frames, sources
+
+
 def background_frames(bag: Any, root: Path | None, cameras: list[str]) -> dict[str, Any]:
-    """Background frames per camera from a HumanEva tree (``{}`` if there is none).
+    """Background frames per camera (``{}`` if there are none): ``resolve_backgrounds``."""
+    return resolve_backgrounds(bag, root, cameras)[0]
+
+
+def _tree_backgrounds(bag: Any, root: Path | None, cameras: list[str]) -> dict[str, Any]:
+    """Background frames of ``cameras`` from a HumanEva tree (``{}`` if there is none).
 
     ``root`` None: the ``source_root`` recorded in the bag, if it still exists.
     """
@@ -276,8 +305,8 @@ def run(args: argparse.Namespace) -> int:
                 raise TrackCommandError(f"{args.bag}: no cameras {missing} "
                                         f"(has {bag.camera_names})")
             tracker = Tracker(cfg)
-            backgrounds = ({} if args.adaptive_background
-                           else background_frames(bag, args.background, cameras))
+            backgrounds, sources = (({}, {}) if args.adaptive_background
+                                    else resolve_backgrounds(bag, args.background, cameras))
             for cam, frames in backgrounds.items():
                 tracker.set_background(cam, frames)
             n = bag.topics[image_topic(cameras[0])][1]
@@ -306,6 +335,7 @@ def run(args: argparse.Namespace) -> int:
                 "bag": str(args.bag), "algorithm": cfg.algorithm, "particles": cfg.particles,
                 "seed": cfg.seed, "cameras": cameras,
                 "background": "recorded" if backgrounds else "adaptive",
+                "background_sources": {c: sources.get(c, "adaptive") for c in cameras},
                 "wall_seconds": time.monotonic() - started})
     except (TrackCommandError, ConfigError, BagError, TrackerError, APMError) as exc:
         print(f"hppf track: {exc}", file=sys.stderr)
