@@ -10,7 +10,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 
 from hppf_ros.data.bag.reader import BagReader
-from hppf_ros.data.messages import transform_to_extrinsics
+from hppf_ros.data.messages import image_to_array, transform_to_extrinsics
 from hppf_ros.ros import qos
 
 
@@ -53,17 +53,35 @@ def test_lockstep_waits_for_each_answer_and_relays_extrinsics(bag, stamps, tmp_p
         probe.subscribe(msg_type, topic)
     for cam in ("C1", "C2"):
         probe.subscribe(TransformStamped, f"/{cam}/extrinsics", qos.LATCHED_QOS)
+        probe.subscribe(Image, f"/{cam}/background", qos.BACKGROUND_QOS)
     player = Process(player_command(str(bag), "--lockstep", "--linger", "0"),
                      tmp_path / "player.log")
+    late = None
     try:
+        # A subscriber that joins after the backgrounds went out still gets all of them.
+        assert probe.wait_for(lambda m: len(events) >= 2, 60), player.output()
+        late = Probe("late_background_probe")
+        late.subscribe(Image, "/C2/background", qos.BACKGROUND_QOS)
         assert player.wait(timeout=60) == 0, player.output()
     finally:
         player.stop()
     assert probe.wait_for(lambda m: len(events) >= 2 * len(stamps), 5)
+    late_frames = late.got("/C2/background")
+    late.close()
     probe.close()
-    # Strict alternation: no frame set goes out before the previous one was answered.
+    # Strict alternation: no frame set goes out before the previous one was answered (the
+    # background frames, 1 ms before the first set, are not a frame set to wait for).
     assert events == [e for s in stamps for e in (("image", s), ("answer", s))]
     assert "0 lockstep timeout(s)" in player.output()
+    with BagReader(bag) as reader:
+        recorded = reader.backgrounds()
+    for cam in ("C1", "C2"):
+        frames = probe.got(f"/{cam}/background")
+        assert len(frames) == len(recorded[cam]) == 10
+        assert {stamp_ns(f) for f in frames} == {stamps[0] - 1_000_000}
+        for msg, want in zip(frames, recorded[cam], strict=True):
+            np.testing.assert_array_equal(image_to_array(msg, cam), want)
+    assert [bytes(m.data) for m in late_frames] == [f.tobytes() for f in recorded["C2"]]
     with BagReader(bag) as reader:
         expected = reader.extrinsics()
     for cam in ("C1", "C2"):

@@ -12,7 +12,7 @@ from visualization_msgs.msg import Marker
 from hppf_ros import rep155
 from hppf_ros.camera import Camera
 from hppf_ros.config import TrackerConfig, flatten
-from hppf_ros.data.bag.topics import STREAM_QOS, TF_STATIC_QOS
+from hppf_ros.data.bag.topics import STREAM_QOS, TF_STATIC_QOS, background_qos
 from hppf_ros.data.messages import (
     MessageError,
     camera_info_message_fields,
@@ -216,6 +216,12 @@ def test_bag_qos_follows_rosbag2():
     assert qos.bag_qos([STREAM_QOS]) == qos.REPLAY_DEFAULT_QOS
     assert qos.bag_qos([]) == qos.REPLAY_DEFAULT_QOS
     assert qos.bag_qos([TF_STATIC_QOS, STREAM_QOS]) == qos.REPLAY_DEFAULT_QOS  # disagree
+    # A latched topic deeper than 10 (background frames) keeps its recorded depth.
+    deep = qos.bag_qos([background_qos(25)])
+    assert (deep.depth, deep.durability, deep.reliability) == (
+        25, qos.LATCHED_QOS.durability, qos.LATCHED_QOS.reliability)
+    assert qos.bag_qos([background_qos(3)]).depth == 10
+    assert qos.bag_qos([background_qos(25), background_qos(40)]).depth == 40
 
 
 def test_cdr_header_stamp_matches_rclpy_serialisation():

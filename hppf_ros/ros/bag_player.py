@@ -10,7 +10,9 @@ Why not ``ros2 bag play``: rosbag2 has no pip wheel, and the bags' extrinsics li
 - every topic whose type imports is replayed as the **raw CDR bytes** of the bag
   (``publisher.publish(bytes)``: nothing is decoded or re-encoded), in bag-time order,
   paced by bag time / rate from a monotonic wall clock, with the QoS rosbag2 would re-offer
-  (``qos.bag_qos``: recorded reliability/durability, keep-last 10);
+  (``qos.bag_qos``: recorded reliability/durability, keep-last 10, or the recorded depth of
+  a deeper transient-local topic: the ``/<cam>/background`` frames stay latched, all of
+  them, for a tracker that joins late);
 - ``/tf_static`` is read in full before playback (several TFMessages merged by child frame,
   later wins, as tf2 does) and each ``world -> <cam>_optical_frame`` transform is relayed as
   a latched geometry_msgs/TransformStamped on ``/<cam>/extrinsics`` (the package convention
@@ -19,7 +21,8 @@ Why not ``ros2 bag play``: rosbag2 has no pip wheel, and the bags' extrinsics li
   40 Hz), carrying the player's bag time (paused while ``--lockstep`` waits), so nodes run
   with ``use_sim_time:=true``; a ``/clock`` recorded in the bag is then not replayed;
 - ``--lockstep`` first waits until every replayed topic has a subscriber, then after each
-  frame set (all messages sharing one bag time, at least one of them an Image) waits until
+  frame set (all messages sharing one bag time, at least one of them an ``/<cam>/image_raw``;
+  the background frames, 1 ms before the first set, go out before it unanswered) waits until
   the tracker's ``--lockstep-topic`` (``/hppf_tracker/joints``) carried a message whose
   header stamp is at least the frame set's image stamp, or ``--lockstep-timeout`` passed
   (warning, then it goes on). So an evaluation run drops nothing however slow the tracker.
@@ -109,7 +112,11 @@ def camera_extrinsics_cdr(transforms: dict[str, Any]) -> dict[str, bytes]:
 
 @dataclasses.dataclass
 class Group:
-    """All messages that share one bag time, in bag order: ``(topic, raw CDR)``."""
+    """All messages that share one bag time, in bag order: ``(topic, raw CDR)``.
+
+    ``image_stamps_ns`` are the stamps of its ``/<cam>/image_raw`` messages (not of other
+    Image topics such as ``/<cam>/background``, which no tracker answers).
+    """
 
     time_ns: int
     messages: list[tuple[str, bytes]]
@@ -202,7 +209,7 @@ class BagSource:
                 current = Group(int(t_ns), [], [])
             data = bytes(raw)
             current.messages.append((conn.topic, data))
-            if conn.msgtype == tp.IMAGE_TYPE:
+            if conn.msgtype == tp.IMAGE_TYPE and tp.camera_of_image_topic(conn.topic):
                 current.image_stamps_ns.append(cdr_header_stamp_ns(data))
         if current is not None:
             yield current

@@ -8,6 +8,9 @@
   static broadcaster, so a late joiner still gets the last value.
 - Outputs: reliable, volatile, depth 10 (REP-155 consumers subscribe with system defaults).
 - Replay: what rosbag2's player re-offers for a recorded topic (``bag_qos``).
+- Background frames (``<cam>/background``): reliable, transient-local, deep enough for every
+  frame of a recording (``BACKGROUND_QOS``), so a node started after the replay still gets
+  them all.
 """
 
 from __future__ import annotations
@@ -32,6 +35,11 @@ LATCHED_QOS = QoSProfile(
 )
 #: ``/tf_static`` as tf2's listener subscribes it (transient-local, depth 100).
 TF_STATIC_LISTENER_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=100,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+#: ``<cam>/background``: room for every latched frame a bag carries (hppf bags carry 10).
+BACKGROUND_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=100,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
@@ -74,7 +82,9 @@ def bag_qos(offered: Sequence[Any]) -> QoSProfile:
     on reliability and durability (the policies that decide matching here; deadline and
     liveliness are left at their defaults, as the recording offered), that pair is
     re-offered with history keep-last 10; otherwise, or with nothing recorded, rosbag2's
-    default (reliable, volatile, keep-last 10).
+    default (reliable, volatile, keep-last 10). A transient-local topic keeps its largest
+    recorded depth when that is more than 10: a latched topic of N messages (the background
+    frames) must hold all N for late joiners, as its recording publisher did.
     """
     pairs = {(_policy_name(q.reliability), _policy_name(q.durability)) for q in offered}
     if len(pairs) != 1:
@@ -82,7 +92,10 @@ def bag_qos(offered: Sequence[Any]) -> QoSProfile:
     reliability, durability = next(iter(pairs))
     if reliability not in _RELIABILITY or durability not in _DURABILITY:
         return REPLAY_DEFAULT_QOS
+    depth = REPLAY_DEFAULT_QOS.depth
+    if durability == "transient_local":
+        depth = max([depth, *(int(getattr(q, "depth", 0) or 0) for q in offered)])
     return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=10,
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
         reliability=_RELIABILITY[reliability], durability=_DURABILITY[durability],
     )
