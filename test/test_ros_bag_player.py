@@ -109,10 +109,13 @@ def test_clock_topics_and_start_offset(bag, stamps, tmp_path):
     c1 = [stamp_ns(m) for m in probe.got("/C1/image_raw")]
     clocks = [m.clock.sec * 10**9 + m.clock.nanosec for m in probe.got("/clock")]
     probe.close()
-    assert c1 == [s for s in stamps if s >= stamps[0] + 100_000_000]
+    with BagReader(bag) as reader:
+        start = reader.start_time_ns   # the background frames, 1 ms before the first set
+    assert start == stamps[0] - 1_000_000
+    assert c1 == [s for s in stamps if s >= start + 100_000_000]
     assert probe.got("/C2/image_raw") == []  # not selected
     assert len(clocks) > 10 and clocks == sorted(clocks)
-    assert stamps[0] + 100_000_000 <= clocks[0] and clocks[-1] <= stamps[-1] + 1_000_000_000
+    assert start + 100_000_000 <= clocks[0] and clocks[-1] <= stamps[-1] + 1_000_000_000
 
 
 def test_missing_and_corrupt_bags_fail_clearly(tmp_path):

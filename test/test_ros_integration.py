@@ -3,9 +3,11 @@
 Three real processes over real DDS: the installed player and node, found the way
 ``ros2 run`` finds them (ament index -> ``<prefix>/lib/hppf_ros``), and this test's rclpy
 probe. Every frame set must come out, with its stamp and the REP-155 names, and the joints
-must equal what ``hppf track`` computes offline from the same bag with the same YAML.
+must equal what ``hppf track`` computes offline from the same bag with the same YAML, both
+using the Gaussian background model learnt from the bag's ``/<cam>/background`` frames.
 """
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -55,9 +57,12 @@ def offline(bag, params_file, tmp_path_factory):
     out = tmp_path_factory.mktemp("offline") / "result"
     run = subprocess.run(
         [str(Path(sys.executable).parent / "hppf"), "track", str(bag), "--config",
-         str(params_file), "--adaptive-background", "--body-id", BODY_ID, "--out", str(out),
-         "--quiet"], capture_output=True, text=True, timeout=300)
+         str(params_file), "--body-id", BODY_ID, "--out", str(out), "--json",
+         str(out.parent / "summary.json"), "--quiet"], capture_output=True, text=True,
+        timeout=300)
     assert run.returncode == 0, run.stderr
+    summary = json.loads((out.parent / "summary.json").read_text())
+    assert summary["background_sources"] == {"C1": "bag", "C2": "bag"}
     with BagReader(out) as result:
         joints = {}
         for topic, _t, msg in result.messages([JOINTS, rep155.joint_states_topic(BODY_ID)]):
@@ -122,3 +127,4 @@ def test_installed_player_and_node_track_every_frame_set(prefix, run_env, bag,  
     assert last["frame_sets.dropped"] == "0" and last["frame_sets.skipped"] == "0"
     assert last["cameras"] == "C1,C2" and last["body_id"] == BODY_ID
     assert last["sync.complete_sets"] == str(n)
+    assert (last["background.C1"], last["background.C2"]) == ("gaussian (10 frames)",) * 2

@@ -245,3 +245,32 @@ def test_latest_slot_keeps_only_the_newest():
     assert got == ["x"]
     slot.close()
     assert slot.take(timeout_s=5) is None
+
+
+def test_background_collector_groups_one_burst_per_set():
+    from hppf_ros.data.bag.codec import build
+    from hppf_ros.ros.inputs import BackgroundCollector
+
+    rng = np.random.default_rng(4)
+    frames = [rng.integers(0, 256, (4, 5, 3), dtype=np.uint8) for _ in range(3)]
+
+    def msg(rgb, stamp=STAMP):
+        return build("sensor_msgs/msg/Image", image_fields(rgb, stamp, "C1_optical_frame"))
+
+    c = BackgroundCollector("/C1/background", settle_s=0.5)
+    assert not c.settled(0.0) and c.version == 0
+    for k, f in enumerate(frames):
+        c.add(msg(f), now=0.1 * k)
+    assert not c.settled(0.6) and c.settled(0.75)         # 0.5 s after the last frame
+    assert c.version == 1 and len(c.frames) == 3
+    for got, want in zip(c.frames, frames, strict=True):
+        np.testing.assert_array_equal(got, want)
+    c.add(msg(frames[2][:, ::-1].copy()), now=3.0)        # a late (repaired) frame joins
+    assert (c.version, len(c.frames)) == (1, 4)
+    with pytest.raises(MessageError, match=r"/C1/background: field 'height'"):
+        c.add(msg(frames[0][:3]), now=3.1)                 # wrong size: rejected, set kept
+    assert len(c.frames) == 4
+    c.add(msg(frames[0]), now=9.0)                         # a replay loop re-publishes
+    assert (c.version, len(c.frames)) == (2, 1)
+    c.add(msg(frames[1], STAMP + 1), now=9.1)              # another stamp: a new set
+    assert (c.version, len(c.frames), c.stamp_ns) == (3, 1, STAMP + 1)

@@ -12,7 +12,11 @@ Why not ``ros2 bag play``: rosbag2 has no pip wheel, and the bags' extrinsics li
   paced by bag time / rate from a monotonic wall clock, with the QoS rosbag2 would re-offer
   (``qos.bag_qos``: recorded reliability/durability, keep-last 10, or the recorded depth of
   a deeper transient-local topic: the ``/<cam>/background`` frames stay latched, all of
-  them, for a tracker that joins late);
+  them, for a tracker that joins late). After a group of messages with a reliable
+  transient-local topic the player waits (up to ``LATCHED_ACK_TIMEOUT_S``) until every
+  matched reader has acknowledged them: without it the tracker node received 4 of a burst
+  of ten 60 kB background frames before the first frame set (the rest came later, from
+  a repair) and started with a model that ``hppf track`` does not have;
 - ``/tf_static`` is read in full before playback (several TFMessages merged by child frame,
   later wins, as tf2 does) and each ``world -> <cam>_optical_frame`` transform is relayed as
   a latched geometry_msgs/TransformStamped on ``/<cam>/extrinsics`` (the package convention
@@ -52,6 +56,8 @@ DEFAULT_LOCKSTEP_TOPIC = "/hppf_tracker/joints"
 DEFAULT_LOCKSTEP_TIMEOUT_S = 30.0
 #: Lockstep gives up when the answer topic has had no publisher for this long.
 LOCKSTEP_GONE_S = 2.0
+#: Longest wait for the readers to acknowledge a group's messages of a latched topic.
+LATCHED_ACK_TIMEOUT_S = 2.0
 CLOCK_TOPIC = "/clock"
 EXTRINSICS_SUFFIX = "/extrinsics"
 TRANSFORM_STAMPED_TYPE = "geometry_msgs/msg/TransformStamped"
@@ -321,10 +327,14 @@ class BagPlayer:
         self.clock = PlaybackClock(source.start_time_ns + int(args.start_offset * 1e9),
                                    args.rate)
         self.publishers: dict[str, Any] = {}
+        self._latched: set[str] = set()
         for topic, (msgtype, profiles) in source.topic_types().items():
             cls = message_class(msgtype)
-            self.publishers[topic] = self.node.create_publisher(cls, topic,
-                                                                qos.bag_qos(profiles))
+            profile = qos.bag_qos(profiles)
+            self.publishers[topic] = self.node.create_publisher(cls, topic, profile)
+            if profile.durability == qos.LATCHED_QOS.durability and \
+                    profile.reliability == qos.LATCHED_QOS.reliability:
+                self._latched.add(topic)
         for topic, why in source.skipped.items():
             self.log.warning(f"{source.path}: not replaying {topic}: {why}")
         self._extrinsics = camera_extrinsics_cdr(source.static_transforms)
@@ -401,6 +411,16 @@ class BagPlayer:
                          f"{self.args.lockstep_topic} after {timeout_s:g} s; playing anyway")
         return False
 
+    def _wait_for_acks(self, topics: set[str]) -> None:
+        """Wait until every matched reader has the latched messages just published."""
+        from rclpy.duration import Duration
+
+        for topic in sorted(topics):
+            if not self.publishers[topic].wait_for_all_acked(
+                    Duration(seconds=LATCHED_ACK_TIMEOUT_S)):
+                self.log.warning(f"{topic}: not acknowledged by every reader within "
+                                 f"{LATCHED_ACK_TIMEOUT_S:g} s; going on")
+
     def play_once(self) -> None:
         """One pass over the bag from the start offset."""
         offset_ns = int(self.args.start_offset * 1e9)
@@ -411,6 +431,7 @@ class BagPlayer:
                 time.sleep(delay)
             for topic, raw in group.messages:
                 self.publishers[topic].publish(raw)
+            self._wait_for_acks({t for t, _ in group.messages} & self._latched)
             if group.is_frame_set:
                 self.frame_sets_published += 1
                 if self.args.lockstep:

@@ -6,8 +6,10 @@ checks them against each other and against the extrinsics it holds and builds th
 (same conversions: ``image_to_array``, ``camera_from_info_message``,
 ``transform_to_extrinsics``), so the node and ``hppf track`` see identical cameras and
 pixels. Every problem is a ``MessageError`` naming the topic and the field; the node
-counts it by ``kind`` and skips that frame set. Nothing here imports rclpy, so all of it is
-unit-testable with rosbags messages.
+counts it by ``kind`` and skips that frame set. ``BackgroundCollector`` gathers a camera's
+``<cam>/background`` frames (HumanEva's empty-room recordings, which ``hppf humaneva2bag``
+puts in the bag) for the Gaussian background model. Nothing here imports rclpy, so all of
+it is unit-testable with rosbags messages.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from hppf_ros.camera.extrinsics import optical_frame_id
 from hppf_ros.data.messages import (
     MessageError,
     camera_from_info_message,
+    header_stamp_ns,
     image_to_array,
     transform_to_extrinsics,
 )
@@ -40,6 +43,61 @@ def camera_info_topic(camera: str) -> str:
 def extrinsics_topic(camera: str) -> str:
     """Relative latched topic of a camera's world -> optical-frame transform."""
     return f"{camera}/extrinsics"
+
+
+def background_topic(camera: str) -> str:
+    """Relative latched topic of a camera's background (empty-room) frames."""
+    return f"{camera}/background"
+
+
+#: A camera's background frames count as complete once none arrived for this long.
+BACKGROUND_SETTLE_S = 0.5
+
+
+class BackgroundCollector:
+    """One camera's ``<cam>/background`` frames: the set the Gaussian model is learnt from.
+
+    A publisher sends all of a camera's frames in one burst with one stamp (a bag's are
+    latched: a late joiner gets the whole burst at once), and nothing in the messages says
+    how many there are. So a set counts as complete once it has *settled*: no frame for
+    ``settle_s``; a frame arriving later (a reliable repair) still joins it. A frame with
+    another stamp, or a repeat of the set's first frame (a looping replay re-publishing the
+    latched frames), starts a new set, so a set never holds a recording twice. ``version``
+    counts the sets started (0: none yet).
+    """
+
+    def __init__(self, topic: str, settle_s: float = BACKGROUND_SETTLE_S) -> None:
+        self.topic = topic
+        self.settle_s = settle_s
+        self.frames: list[np.ndarray] = []
+        self.stamp_ns: int | None = None
+        self.version = 0
+        self._last_arrival: float | None = None
+
+    def add(self, msg: Any, now: float) -> None:
+        """Take one Image (``now``: monotonic seconds); ``MessageError`` if it is unusable.
+
+        A frame that is no valid image, or whose size differs from the set's first, is
+        rejected and leaves the set as it was.
+        """
+        image = image_to_array(msg, self.topic)
+        stamp = header_stamp_ns(msg)
+        if stamp != self.stamp_ns or np.array_equal(image, self.frames[0]):
+            self.frames, self.stamp_ns = [], stamp
+            self.version += 1
+        elif image.shape != self.frames[0].shape:
+            first = self.frames[0].shape
+            field = "width" if image.shape[1] != first[1] else "height"
+            raise MessageError(self.topic, field,
+                               f"frame {len(self.frames)} is {image.shape[1]}x{image.shape[0]} "
+                               f"px, the set's first frame {first[1]}x{first[0]}")
+        self.frames.append(image)
+        self._last_arrival = now
+
+    def settled(self, now: float) -> bool:
+        """Whether the set has frames and none arrived for ``settle_s``."""
+        return (bool(self.frames) and self._last_arrival is not None
+                and now - self._last_arrival >= self.settle_s)
 
 
 def error_kind(err: MessageError) -> str:

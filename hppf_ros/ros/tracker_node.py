@@ -21,7 +21,16 @@ messages (``hppf_ros.ros.inputs``), calls the core ``Tracker`` and publishes
 Inputs per camera ``<cam>``: ``<cam>/image_raw``, ``<cam>/camera_info`` (sensor-data QoS,
 overridable with ``qos_overrides.<topic>.subscription.*``), extrinsics from the parameters
 ``extrinsics.<cam>.translation/rotation``, else the latched ``<cam>/extrinsics``
-(geometry_msgs/TransformStamped), else ``/tf_static`` when tf2_msgs imports. Initial pose:
+(geometry_msgs/TransformStamped), else ``/tf_static`` when tf2_msgs imports. Background
+model: the latched ``<cam>/background`` frames (reliable, transient-local; ``hppf
+humaneva2bag`` puts them in the bag, ``bag_player`` re-offers them) give that camera
+HumanEva's Gaussian model, the same as ``hppf track`` learns from the same bag; before
+(re)initialising the worker waits up to ``init.wait_s`` for them while the topic has a
+publisher, and takes a camera's set once no frame arrived for
+``inputs.BACKGROUND_SETTLE_S``. A camera without them keeps the adaptive model (blind for
+its first ``observe.adaptive_warmup_frames`` frame sets); frames arriving mid-track are
+used from the next (re)initialisation. ``/diagnostics`` ``background.<cam>`` says which
+model each camera uses. Initial pose:
 ``/ground_truth/joints`` of the first frame set when published, else the latched
 ``~/initial_pose`` (PoseArray, 15 joints), else the ``initial_pose`` parameter. After a track
 loss the tracker is re-initialised the same way and the body gets a new id (REP-155).
@@ -59,7 +68,9 @@ from hppf_ros.joints import N_JOINTS
 from hppf_ros.model.kinematics import forward_kinematics
 from hppf_ros.ros import outputs, qos
 from hppf_ros.ros.inputs import (
+    BackgroundCollector,
     FrameAssembler,
+    background_topic,
     camera_info_topic,
     error_kind,
     extrinsics_topic,
@@ -138,6 +149,8 @@ class TrackerNode(Node):
         self._last_set_stamp: int | None = None
         self._last_message: dict[str, float] = {}
         self._overlay_pubs: dict[str, Any] = {}
+        self._backgrounds: dict[str, BackgroundCollector] = {}
+        self._background_used: dict[str, tuple[int, int]] = {}  # cam -> (version, frames)
 
         self.markers_pub = self.create_publisher(MarkerArray, "~/markers", qos.OUTPUT_QOS)
         self.joints_pub = self.create_publisher(PoseArray, "~/joints", qos.OUTPUT_QOS)
@@ -216,6 +229,10 @@ class TrackerNode(Node):
                 qos.LATCHED_QOS)
             self._overlay_pubs[cam] = self.create_publisher(Image, f"~/overlay/{cam}",
                                                             qos.OUTPUT_QOS)
+            sub = self.create_subscription(
+                Image, background_topic(cam), lambda m, cam=cam: self._on_background(cam, m),
+                qos.BACKGROUND_QOS)
+            self._backgrounds[cam] = BackgroundCollector(sub.topic_name)
 
     def _input_topic(self, index: int) -> str:
         cam = self.cameras[index // 2]
@@ -290,6 +307,14 @@ class TrackerNode(Node):
             except MessageError as err:
                 self.warn("extrinsics./tf_static", str(err))
 
+    def _on_background(self, camera: str, msg: Any) -> None:
+        collector = self._backgrounds[camera]
+        try:
+            with self._lock:
+                collector.add(msg, time.monotonic())
+        except MessageError as err:
+            self.warn(f"background.{camera}", f"{err} (background frame ignored)")
+
     def _on_ground_truth(self, msg: PoseArray) -> None:
         try:
             joints = pose_array_to_joints(msg, GROUND_TRUTH_TOPIC)
@@ -348,8 +373,43 @@ class TrackerNode(Node):
                 self._skip("tracker_error", f"tracker failed on frame set "
                            f"{frame_set.stamp_ns}: {type(err).__name__}: {err}")
 
+    def _use_backgrounds(self) -> None:
+        """Before (re)initialising: wait for announced background frames, hand new sets over.
+
+        The tracker learns its Gaussian model from them at initialisation. Waits up to
+        ``init.wait_s`` while a camera's ``<cam>/background`` has a publisher but its set
+        has not settled. A set the tracker already has is not given again, so a
+        re-initialisation keeps the models as they are (frames that joined a set late, or a
+        new set, are given at the next one).
+        """
+        deadline = time.monotonic() + self.params.init_wait_s
+        waiting: list[str] = []
+        while not self._slot.closed:
+            announced = {cam: self.count_publishers(c.topic) > 0
+                         for cam, c in self._backgrounds.items()}
+            now = time.monotonic()
+            with self._lock:
+                waiting = [cam for cam, c in self._backgrounds.items()
+                           if not c.settled(now) and (announced[cam] or c.frames)]
+            if not waiting or now >= deadline:
+                break
+            time.sleep(0.01)
+        if waiting:
+            self.warn("background.wait", f"background frames of {waiting} not complete within "
+                      f"init.wait_s = {self.params.init_wait_s} s; using what arrived")
+        with self._lock:
+            fresh = {cam: (c.version, list(c.frames)) for cam, c in self._backgrounds.items()
+                     if c.frames and self._background_used.get(cam) != (c.version, len(c.frames))}
+        for cam, (version, frames) in fresh.items():
+            self.tracker.set_background(cam, frames)
+            with self._lock:
+                self._background_used[cam] = (version, len(frames))
+            self.log.info(f"camera {cam}: Gaussian background model from {len(frames)} "
+                          f"frame(s) of {self._backgrounds[cam].topic}")
+
     def _process(self, frame_set: Any, arrived: float) -> None:
         if self._needs_init:
+            self._use_backgrounds()
             found = self._initial_pose(frame_set.stamp_ns)
             if found is None:
                 self._skip("initial_pose.missing",
@@ -456,11 +516,22 @@ class TrackerNode(Node):
             ("confidence", f"{estimate.confidence:.6g}" if estimate is not None else "nan"),
             ("stopped_inputs", ",".join(self._stopped_cameras())),
         ]
+        values += [(f"background.{cam}", self._background_model(cam)) for cam in self.cameras]
         values += [(f"skipped.{k}", str(v)) for k, v in sorted(skipped.items())]
         if self.sync is not None:
             names = [self._input_topic(i) for i in range(2 * len(self.cameras))]
             values += [(f"sync.{k}", v) for k, v in self.sync.statistics.key_values(names)]
         return values
+
+    def _background_model(self, camera: str) -> str:
+        """``gaussian (N frames)`` or ``adaptive`` [``, N frames pending`` until re-init]."""
+        with self._lock:
+            used = self._background_used.get(camera)
+            collector = self._backgrounds.get(camera)
+            pending = (len(collector.frames) if collector is not None and collector.frames
+                       and used != (collector.version, len(collector.frames)) else 0)
+        text = "adaptive" if used is None else f"gaussian ({used[1]} frames)"
+        return text + (f", {pending} frames pending" if pending else "")
 
     def _publish_diagnostics(self) -> None:
         values = self.diagnostic_values()
