@@ -55,8 +55,12 @@ hppf_tracker:
       survival: 0.8
       velocity_gain: 0.0
       nudge_scale: 0.25
+      nudge_by: level
       level1_global: false
-      level1_parts: []
+      level1_parts:
+      - head
+      - left_thigh
+      - right_thigh
       global_weight: global_parts
       estimate_radius_m: 0.05
       apf_layers: 5
@@ -68,7 +72,7 @@ hppf_tracker:
     likelihood:
       sharpness: 0.1
       silhouette: true
-      edges: true
+      edges: false
       colour: true
       contour_tolerance: 0.5
       occluded_penalty: 0.5

@@ -97,7 +97,7 @@ class FilterConfig:
     """The filters' schedule and estimate (see ``hppf_ros.filters``).
 
     ``survival``: fraction of particles (best by weight) allowed to survive a resampling,
-    the paper's 80 %. ``velocity_gain``: every particle's root x, y and body yaw first move by
+    the paper's 80 %. ``velocity_gain``: every particle's root x and y first move by
     this fraction of the last estimated frame-to-frame change (constant velocity; 0 = the
     paper's pure diffusion). ``level1_global``: level 1 (torso/global) is also weighed by the
     global likelihood G (the torso alone says little about where the body is; costs P more
@@ -107,7 +107,11 @@ class FilterConfig:
     down where the torso's own large frustum barely moves its score (costs P part
     evaluations per part; level 1 then resamples whole particles). ``nudge_scale``: the
     last partition of levels 2 and 3 also diffuses the level-1 parameters by this fraction
-    of their motion diffusion. ``global_weight``:
+    of their motion diffusion. ``nudge_by``: which weights resample those nudged level-1
+    columns: ``"last"``, the last partition's (head, right leg), or ``"level"``, the product
+    of all the level's partition weights (every partition of the level is then weighed on
+    the nudged particles; the arms and legs judge the torso's yaw and position far better
+    than the head or one leg). ``global_weight``:
     ``"global"`` weighs the global evaluation by pi(p) G(p) only (the paper),
     ``"global_parts"`` also by the partition likelihoods each particle carries from its
     levels (no extra evaluations). ``estimate_radius_m``: particles whose mean joint
@@ -121,8 +125,10 @@ class FilterConfig:
     survival: float = 0.8
     velocity_gain: float = 0.0
     nudge_scale: float = 0.25
+    nudge_by: str = "level"
     level1_global: bool = False
-    level1_parts: list[str] = dataclasses.field(default_factory=list)
+    level1_parts: list[str] = dataclasses.field(
+        default_factory=lambda: ["head", "left_thigh", "right_thigh"])
     global_weight: str = "global_parts"
     estimate_radius_m: float = 0.05
     apf_layers: int = 5
@@ -139,9 +145,13 @@ class LikelihoodConfig:
 
     ``sharpness``: s in ``lambda = exp(-(1 - M) R / s)`` per part and camera.
     ``silhouette`` / ``edges`` / ``colour``: which cues enter M and R (equal weights).
-    ``contour_tolerance``: a surface-ring point counts for the edge cue with weight
-    ``1 - |normal . ray| / contour_tolerance`` (0 beyond). ``occluded_penalty``: the miss
-    charged for each cue's share of points a nearer part hides (0 = the paper: hidden is
+    Edges are off by default: in a textured room the Sobel map has edges nearly everywhere
+    except on the untextured body, so outline points placed off the body match better than
+    at the truth (measured on the synthetic walk: a shin's outline matched 0.45 at the truth,
+    0.72 at 30 degrees off; HPPF 200 particles, 30 frames, 5 seeds: 59 mm mean without
+    edges, 83 mm with). ``contour_tolerance``: a surface-ring point counts for the edge cue
+    with weight ``1 - |normal . ray| / contour_tolerance`` (0 beyond). ``occluded_penalty``:
+    the miss charged for each cue's share of points a nearer part hides (0 = the paper: hidden is
     free, and limbs learn to hide behind the torso). ``global_scale``: the 0.25 of
     ``G = exp(-(miss / on) / global_scale)``; ``bbox_growth``: the model's bounding box is
     grown by this fraction of its size each way. ``global_samples_along`` /
@@ -151,7 +161,7 @@ class LikelihoodConfig:
 
     sharpness: float = 0.1
     silhouette: bool = True
-    edges: bool = True
+    edges: bool = False
     colour: bool = True
     contour_tolerance: float = 0.5
     occluded_penalty: float = 0.5

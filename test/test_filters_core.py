@@ -107,6 +107,57 @@ def test_last_partition_of_a_level_nudges_level_one_columns():
         assert np.array_equal(out[:, cols], cloud[:, cols])         # level 3 untouched
 
 
+def test_level_one_weighs_its_extra_parts_and_keeps_particles_whole():
+    """Level 1 judges the torso by the carried head and thighs too, so it resamples rows."""
+    target = standing()
+    lik = JointLikelihood(SHAPE, target, s=0.03)
+    f = HPPF(FilterConfig(), lik, still_motion(), SHAPE, 100)
+    assert f.config.level1_parts == ["head", "left_thigh", "right_thigh"]
+    cloud = np.repeat(target[None], 100, axis=0)
+    hip = PARAM_INDEX["left_hip_flexion"]
+    cloud[:, hip] += np.linspace(-0.6, 0.6, 100)        # the torso alone cannot tell these
+    carried = np.zeros((100, len(PARTITIONS)))
+    count = Evaluations()
+    out = f.run_level(cloud, 1, None, np.random.default_rng(0), carried, count, StageTimer())
+    assert count.part == 100 * 4                        # torso + head + two thighs
+    # every output row is a whole input row (no torso of one with the thigh of another)
+    rows = [np.flatnonzero((cloud == r).all(axis=1)) for r in out]
+    assert all(len(r) == 1 for r in rows)
+    assert np.abs(out[:, hip] - target[hip]).mean() < 0.5 * np.abs(cloud[:, hip]
+                                                                   - target[hip]).mean()
+
+
+def test_level_nudge_resamples_level_one_columns_by_all_partitions_of_the_level():
+    target = standing()
+    lik = JointLikelihood(SHAPE, target, s=0.03)
+    f = HPPF(FilterConfig(nudge_scale=1e-4), lik, still_motion(), SHAPE, 100)
+    f.motion = MotionModel(None, MotionConfig(diffusion_arm_rad=0.0, diffusion_leg_rad=0.0,
+                                              diffusion_head_rad=0.0))
+    assert f.config.nudge_by == "level"
+    cloud = np.repeat(target[None], 100, axis=0)
+    rx = PARAM_INDEX["root_x"]
+    cloud[:, rx] += np.linspace(-0.1, 0.1, 100)
+    carried = np.zeros((100, len(PARTITIONS)))
+    out = f.run_level(cloud, 3, None, np.random.default_rng(0), carried,
+                      Evaluations(), StageTimer())
+    both = f.last_log_weights["left_leg"] + f.last_log_weights["right_leg"]
+    keep = survivors_mask(np.exp(both - both.max()), 0.8)
+    source = np.abs(out[:, rx, None] - cloud[None, :, rx]).argmin(axis=1)
+    assert np.abs(out[:, rx] - cloud[source, rx]).max() < 1e-4     # the nudge is tiny here
+    assert keep[source].all()                   # only the best 80 % by both legs' weights
+    assert np.abs(out[:, rx] - target[rx]).mean() < 0.6 * np.abs(cloud[:, rx]
+                                                                 - target[rx]).mean()
+
+
+@pytest.mark.parametrize("field, value", [("nudge_by", "first"), ("level1_parts", ["torso"]),
+                                          ("level1_parts", ["tail"]),
+                                          ("level1_parts", ["head", "head"])])
+def test_bad_hppf_schedule_settings_are_named(field, value):
+    lik = JointLikelihood(SHAPE, standing())
+    with pytest.raises(ValueError, match=f"filter.{field}"):
+        HPPF(FilterConfig(**{field: value}), lik, still_motion(), SHAPE, 10)
+
+
 def test_evaluation_counts_match_the_budget_helpers():
     target = standing()
     for name, layers in (("hppf", 5), ("apf", 3), ("sir", 5)):
@@ -120,8 +171,12 @@ def test_evaluation_counts_match_the_budget_helpers():
         assert lik.calls["parts"] == expected.part and lik.calls["global"] == expected.body
         f.step(None, np.random.default_rng(1))
         assert f.total.part == 2 * expected.part
-    assert evaluations_per_frame("hppf", 200).part == 2000
+    # 10 parts + the 3 default level-1 parts (head, thighs) weighed a second time
+    assert evaluations_per_frame("hppf", 200) == Evaluations(part=2600, body=200)
+    assert evaluations_per_frame("hppf", 200, level1_parts=0).part == 2000
+    assert evaluations_per_frame("apf", 200, level1_parts=3).part == 10000
     assert particles_for_budget("apf", evaluations_per_frame("hppf", 200), layers=5) == 40
+    assert particles_for_budget("sir", evaluations_per_frame("hppf", 200)) == 200
     assert particles_for_budget("sir", 2000) == 200
     with pytest.raises(ValueError, match="algorithm"):
         evaluations_per_frame("kalman", 10)

@@ -15,6 +15,9 @@ from hppf_ros.model.shape import PART_INDEX, PART_NAMES
 from hppf_ros.observe import bhattacharyya_distance, histograms
 
 UNIT_SD = {"m": 0.04, "rad": 0.2}
+#: All three of the paper's cues: the machinery under test (the tracker's default leaves
+#: the edge cue off for textured rooms, a tuning choice measured in the tracker's runs).
+ALL_CUES = LikelihoodConfig(edges=True)
 
 
 @pytest.fixture(scope="module")
@@ -24,7 +27,7 @@ def scene():
 
 @pytest.fixture(scope="module")
 def likelihood(scene):
-    L = BodyLikelihood(SHAPE, scene.cameras)
+    L = BodyLikelihood(SHAPE, scene.cameras, ALL_CUES)
     L.set_observations(scene.observations)
     L.set_reference_colours(scene.pose)
     return L
@@ -94,7 +97,7 @@ def test_relevance_of_a_part_hidden_behind_the_torso_is_zero():
                           656, 490, 765.0, 765.0, 328.0, 245.0)
     cams = [side] + ring_cameras()[1:]
     scene = render_scene(p, cams, seed=8)
-    L = BodyLikelihood(SHAPE, cams)
+    L = BodyLikelihood(SHAPE, cams, ALL_CUES)
     L.set_observations(scene.observations)
     L.set_reference_colours(p)
     terms = L.cue_terms(p[None], ["right_upper_arm", "left_upper_arm"])
@@ -125,7 +128,7 @@ def test_hidden_points_cost_the_occluded_penalty():
     scene = render_scene(p, cams, seed=8)
     logs = {}
     for q in (0.0, 0.5):
-        L = BodyLikelihood(SHAPE, cams, LikelihoodConfig(occluded_penalty=q))
+        L = BodyLikelihood(SHAPE, cams, dataclasses.replace(ALL_CUES, occluded_penalty=q))
         L.set_observations(scene.observations)
         L.set_reference_colours(p)
         logs[q] = L.log_parts(p[None], ["right_upper_arm", "left_upper_arm"])[0]
@@ -214,14 +217,14 @@ def test_cues_can_be_switched(scene):
         L.set_reference_colours(scene.pose)
         only[cue] = L.log_partition(params, "left_leg")
         assert np.argmax(only[cue]) == 0, cue
-    L = BodyLikelihood(SHAPE, scene.cameras)
+    L = BodyLikelihood(SHAPE, scene.cameras, ALL_CUES)
     L.set_observations(scene.observations)
     L.set_reference_colours(scene.pose)
     # equal weights: the full penalty is the mean of the single-cue penalties
     np.testing.assert_allclose(L.log_partition(params, "left_leg"),
                                sum(only.values()) / 3, rtol=1e-5)
     sharp = BodyLikelihood(SHAPE, scene.cameras,
-                           LikelihoodConfig(sharpness=LikelihoodConfig().sharpness / 2))
+                           dataclasses.replace(ALL_CUES, sharpness=ALL_CUES.sharpness / 2))
     sharp.set_observations(scene.observations)
     sharp.set_reference_colours(scene.pose)
     np.testing.assert_allclose(sharp.log_partition(params, "left_leg"),

@@ -52,9 +52,6 @@ def run(tracker: Tracker, seq: HumanEvaSequence, frames: list[int]):
     return estimates, np.array(errors)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 4 floor not reached yet: measured 137 mm mean, "
-                   "216 mm max on this sequence (the likelihood prefers the true pose by 5-11 "
-                   "nats; the search loses it); strict, so reaching the floor is noticed")
 def test_hppf_tracks_the_synthetic_walk_within_the_accuracy_floor(sequence):
     tracker = make_tracker(sequence, particles=200, seed=0)
     start = time.perf_counter()
@@ -68,7 +65,8 @@ def test_hppf_tracks_the_synthetic_walk_within_the_accuracy_floor(sequence):
     assert tracked.max() <= 150.0
     assert not any(e.lost for e in estimates)
     last = estimates[-1]
-    assert last.evaluations == {"part": 2010, "body": 201}
+    # the filter's budget (10 parts + the level-1 head and thighs) + the estimate's own 10 + 1
+    assert last.evaluations == {"part": 2610, "body": 201}
     assert set(last.timings_ms) == {"observation", "motion", "likelihood", "resampling",
                                     "estimate", "total"}
     assert last.part_confidence.shape == (10,) and 0 < last.confidence <= 1

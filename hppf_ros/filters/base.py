@@ -165,16 +165,18 @@ def estimate_near_mode(particles: np.ndarray, weights: np.ndarray, shape: BodySh
     return p[best].astype(float) + wc @ offsets, close
 
 
-#: Columns moved by the constant-velocity drift: where the subject goes and faces.
-VELOCITY_INDEX: np.ndarray = index_of("root_x", "root_y", "body_yaw")
+#: Columns moved by the constant-velocity drift: where the subject goes. Not the yaw: an
+#: estimated yaw change is mostly noise, and drifting by it fed back into a runaway turn
+#: (measured: one seed of five diverged to 192 mm).
+VELOCITY_INDEX: np.ndarray = index_of("root_x", "root_y")
 
 
 def drift(particles: np.ndarray, history: np.ndarray | None, gain: float) -> np.ndarray:
-    """Particles moved by ``gain`` x the last estimated change of root x, y and body yaw.
+    """Particles moved by ``gain`` x the last estimated change of root x and y.
 
     The paper diffuses the global parameters only; a walking subject then moves about one
     diffusion sigma per frame (1.3 m/s at 20 fps) and the cloud lags behind. Any steady
-    translation or turn is followed for free this way; diffusion still covers the change.
+    translation is followed for free this way; diffusion still covers the change.
     """
     if gain == 0 or history is None or len(history) < 2:
         return particles

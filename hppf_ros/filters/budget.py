@@ -13,6 +13,7 @@ The tracker's estimate adds ``10`` part and ``1`` body evaluations (its confiden
 
 from __future__ import annotations
 
+from hppf_ros.config import FilterConfig
 from hppf_ros.filters.base import Evaluations
 from hppf_ros.model.shape import N_PARTS
 
@@ -28,12 +29,14 @@ def _rounds(algorithm: str, layers: int) -> int:
 
 
 def evaluations_per_frame(algorithm: str, particles: int, layers: int = 5,
-                          level1_parts: int = 0) -> Evaluations:
+                          level1_parts: int | None = None) -> Evaluations:
     """Likelihood evaluations one filter step spends.
 
     ``layers`` only matters for the APF, ``level1_parts`` (the number of
-    ``filter.level1_parts``) only for the HPPF.
+    ``filter.level1_parts``; None = the default configuration's) only for the HPPF.
     """
+    if level1_parts is None:
+        level1_parts = len(FilterConfig().level1_parts)
     n = particles * _rounds(algorithm, layers)
     extra = particles * level1_parts if algorithm == "hppf" else 0
     return Evaluations(part=N_PARTS * n + extra, body=n)
@@ -43,7 +46,9 @@ def particles_for_budget(algorithm: str, budget: Evaluations | int, layers: int 
     """Most particles whose per-frame spend does not exceed ``budget`` (at least 2).
 
     ``budget`` is an :class:`Evaluations` (both counts must fit) or a part-evaluation count.
-    E.g. the HPPF at 200 particles = 2000 part evaluations = the APF at 40 x 5 layers.
+    E.g. the HPPF at 200 particles with the default three level-1 parts spends 2600 part
+    and 200 body evaluations; the APF with 5 layers fits 40 particles into that (its
+    5 body evaluations per particle are the binding count).
     """
     if isinstance(budget, int):
         budget = Evaluations(part=budget, body=budget // N_PARTS)

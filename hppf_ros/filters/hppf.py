@@ -12,12 +12,26 @@ legs), in order:
    with a good right arm of another (the paper's crossover).
 
 The last partition of levels 2 and 3 (head, right leg: the last one listed in the table)
-also "contains higher level parameters, slightly tuned to the lower level body parts": it
-is weighed on a copy of the particles whose level-1 columns were diffused a little
-(``nudge_scale`` x their motion diffusion), and those columns are resampled with it. The
+also "contains higher level parameters, slightly tuned to the lower level body parts": the
+level-1 columns are diffused a little (``nudge_scale`` x their motion diffusion). The
 project reads "higher level" as the level-1 (global) parameters for both levels: the legs
 and the head hang from the pelvis and the torso and can judge them; the legs cannot see
-the arms, so nudging the arms by the legs' weights would only add noise.
+the arms, so nudging the arms by the legs' weights would only add noise. With
+``filter.nudge_by = "last"`` the nudged columns are weighed and resampled with the last
+partition only; with ``"level"`` (the default) every partition of the level is weighed on
+the nudged particles and the level-1 columns are resampled by the product of all of the
+level's weights, which costs nothing more: one leg (or the small head) says little about
+the pelvis position and the heading, both legs (both arms and the head) much more
+(measured on the synthetic walk, 200 particles, 30 frames, 5 seeds: 56 mm mean against
+59 mm).
+
+Level 1's evidence. The torso's own likelihood barely changes when the body moves 10 cm
+(its large frustum stays on the silhouette) and not at all with the heading; the paper's
+level 1 works because its torso edges constrain the root. Here level 1 also weighs the
+parts of ``filter.level1_parts`` (default: head and thighs, which hang from the torso and
+the pelvis) at the values the particles carry from the last frame, and then resamples
+whole particles, because the weights judged those carried limbs too (measured, same runs:
+59 mm mean with head and thighs, 75 mm without; they cost 3 P part evaluations).
 
 Then the global evaluation weighs whole particles with ``pi(p) G(I | p)`` (optionally
 times the partition likelihoods each particle carried through its levels: with
@@ -48,12 +62,13 @@ from hppf_ros.model.params import (
     log_prior,
     partition_prior,
 )
-from hppf_ros.model.shape import PART_PARTITION
+from hppf_ros.model.shape import PART_NAMES, PART_PARTITION
 
 #: Number of body parts in each partition (for the evaluation count).
 PARTS_IN_PARTITION: dict[str, int] = {x: PART_PARTITION.count(x) for x in set(PART_PARTITION)}
 
 GLOBAL_WEIGHTS = ("global", "global_parts")
+NUDGE_BY = ("last", "level")
 _PARTITION_POS: dict[str, int] = {x: i for i, x in enumerate(PARTITIONS)}
 _LEVEL1 = LEVEL_PARTITIONS[LEVELS[0]][0]
 _TORSO = _PARTITION_POS[_LEVEL1]
@@ -75,6 +90,15 @@ class HPPF(ParticleFilter):
         if self.config.global_weight not in GLOBAL_WEIGHTS:
             raise ValueError(f"filter.global_weight: expected one of {GLOBAL_WEIGHTS}, "
                              f"got {self.config.global_weight!r}")
+        if self.config.nudge_by not in NUDGE_BY:
+            raise ValueError(f"filter.nudge_by: expected one of {NUDGE_BY}, "
+                             f"got {self.config.nudge_by!r}")
+        unknown = [p for p in self.config.level1_parts
+                   if p not in PART_NAMES or p == _LEVEL1_PART]
+        if unknown or len(set(self.config.level1_parts)) != len(self.config.level1_parts):
+            raise ValueError(f"filter.level1_parts: expected distinct part names other than "
+                             f"{_LEVEL1_PART!r} from {PART_NAMES}, got "
+                             f"{list(self.config.level1_parts)}")
         #: Per partition, the indices its last resampling drew and the log weights it drew
         #: them by (diagnostics; the tests check the 80 % rule on them).
         self.last_indices: dict[str, np.ndarray] = {}
@@ -92,8 +116,8 @@ class HPPF(ParticleFilter):
         """
         extra_parts = list(self.config.level1_parts) if partition == _LEVEL1 else []
         if extra_parts:
-            per_part = np.asarray(self.likelihood.log_parts(
-                particles, [_LEVEL1_PART, *extra_parts]), float)
+            ids = np.array([PART_NAMES.index(p) for p in (_LEVEL1_PART, *extra_parts)])
+            per_part = np.asarray(self.likelihood.log_parts(particles, ids), float)
             count.part += particles.shape[0] * per_part.shape[1]
             log_lik, evidence = per_part[:, 0], per_part.sum(axis=1)
         else:
@@ -128,14 +152,22 @@ class HPPF(ParticleFilter):
             if extra.size:
                 nudged = self.motion.propagate(moved, extra, history, rng,
                                                diffusion_scale=self.config.nudge_scale)
+        by_level = self.config.nudge_by == "level" and extra.size > 0
         plan = []
         with timer("likelihood"):
             for i, x in enumerate(parts):
                 last = i == len(parts) - 1
-                src = nudged if last else moved
-                extra_cols = extra if last else np.empty(0, dtype=np.intp)
+                src = nudged if last or by_level else moved
+                extra_cols = extra if last and not by_level else np.empty(0, dtype=np.intp)
                 plan.append((x, src, extra_cols,
                              *self.weigh_partition(src, x, extra_cols, count)))
+        if by_level:
+            with timer("resampling"):
+                log_w = sum(entry[3] for entry in plan) + log_prior(nudged, extra)
+                idx = truncated_systematic(np.exp(log_w - log_w.max()), rng,
+                                           self.config.survival)
+                nudged_cols = nudged[np.ix_(idx, extra)]
+                carried[:, _TORSO] = carried[idx, _TORSO]
         with timer("resampling"):
             out = moved.copy()
             for x, src, extra_cols, log_w, log_lik in plan:
@@ -153,6 +185,8 @@ class HPPF(ParticleFilter):
                 if extra_cols.size:
                     carried[:, _TORSO] = carried[idx, _TORSO]
                 carried[:, _PARTITION_POS[x]] = log_lik[idx]
+            if by_level:
+                out[:, extra] = nudged_cols
         return out
 
     def _step(self, history: np.ndarray | None, rng: np.random.Generator) -> FilterResult:
