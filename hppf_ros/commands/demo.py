@@ -1,27 +1,50 @@
-"""``hppf demo``: fit the default walking clip into the body model and print the error.
+"""``hppf demo``: the default synthetic walk, converted to a bag, tracked by ``tracker_node``.
 
-A thin wrapper over ``hppf fit-mocap --clip cmu_07_01_walk``; later stages of the project
-grow it into the full synthetic-sequence-to-tracking demonstration.
+Renders (or reuses) the default synthetic sequence, converts it with the ``humaneva2bag``
+code, replays it with ``bag_player --lockstep`` into the installed ``tracker_node`` over
+DDS, records the node's estimates and overlays, prints the error per joint group and the
+frames per second, and writes a report folder (default ``report/``): ``demo.md``,
+``demo.json``, ``error_over_time.png``, ``overlay_<cam>.png``, ``skeleton_3d.png``.
+The pipeline is ``hppf_ros.demo``.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
 from typing import Any
-
-DEFAULT_CLIP = "cmu_07_01_walk"
 
 
 def register(subparsers: Any) -> None:
     """Add the ``demo`` subcommand."""
-    p = subparsers.add_parser("demo", help=f"fit {DEFAULT_CLIP} into the body model",
-                              description=__doc__)
+    p = subparsers.add_parser("demo", help="track the default synthetic walk through the node",
+                              description=__doc__,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--report", type=Path, default=Path("report"),
+                   help="report folder (default: report/ in the current directory)")
+    p.add_argument("--frames", type=int, default=None,
+                   help="track only the first N frame sets after the first (default: all)")
+    p.add_argument("--timeout", type=float, default=600.0,
+                   help="give up the replay after this many seconds (default 600)")
+    p.add_argument("--keep-bag", action="store_true",
+                   help="keep the converted bag in the report folder")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the fit on the default clip at 20 fps and print the per-joint table."""
-    from hppf_ros.commands.fit import error_table, fit_clip
+    """Run the demo; exit code 1 with the failing stage named on stderr."""
+    from hppf_ros.demo import DemoError, DemoOptions, run_demo, summary_text
 
-    print(error_table(fit_clip(DEFAULT_CLIP, 20.0)))
+    if args.frames is not None and args.frames < 1:
+        print("hppf demo: error: --frames must be >= 1", file=sys.stderr)
+        return 2
+    options = DemoOptions(report_dir=args.report, frames=args.frames, timeout_s=args.timeout,
+                          keep_bag=args.keep_bag)
+    try:
+        result = run_demo(options, log=lambda m: print(m, file=sys.stderr, flush=True))
+    except DemoError as err:
+        print(f"hppf demo: error: {err}", file=sys.stderr)
+        return 1
+    print(summary_text(result))
     return 0
