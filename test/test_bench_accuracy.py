@@ -13,11 +13,13 @@ import pytest
 
 from hppf_ros.bench import accuracy
 from hppf_ros.cli import main
+from hppf_ros.filters import evaluations_per_frame
 
 #: The quick run's HPPF mean 3D error (4 cameras, 200 particles, 10 frames) must stay
-#: below this. Measured 102 mm when this bound was set (2026-12-13); the margin absorbs
-#: seed-level noise, a broken tracker (lost after a few frames) lands far above it.
-QUICK_BOUND_MM = 140.0
+#: below this. Measured 47.1 mm when this bound was set (tracker of commit 58baffe; the
+#: APF 74.2, the SIR 78.4 mm); the margin absorbs seed-level noise (the tracker's own
+#: 30-frame seeds spread 52-68 mm), a tracker that loses the body lands far above it.
+QUICK_BOUND_MM = 80.0
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +45,8 @@ def test_quick_regression_bound(quick):
                and r["camera_set"] == "C1 C2 C3 C4")
     assert len(run["per_frame_3d_mm"]) == accuracy.QUICK_FRAMES
     assert set(run["per_frame_group_3d_mm"]) == {"torso", "arms", "legs"}
-    assert run["evaluations_per_frame"]["part"] == 2010.0
+    # the filter's per-frame spend (the budget module's count) + the tracker's 10 parts
+    assert run["evaluations_per_frame"]["part"] == evaluations_per_frame("hppf", 200).part + 10
     json.dumps(result)
 
 

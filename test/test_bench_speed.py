@@ -16,6 +16,7 @@ from hppf_ros.cli import main
 from hppf_ros.config import TrackerConfig
 from hppf_ros.data.synth.cache import default_sequence
 from hppf_ros.estimate import TIMING_STAGES
+from hppf_ros.filters import evaluations_per_frame
 
 
 @pytest.fixture(scope="module")
@@ -40,8 +41,9 @@ def test_speed_json_shape(tiny_result):
     # the stages add up to (at most) the total
     parts = sum(row["stages_ms"][s]["mean"] for s in TIMING_STAGES if s != "total")
     assert parts <= row["stages_ms"]["total"]["mean"] * 1.01
-    # HPPF at 12 particles: 10 parts x 12 particles + the tracker's own 10 per frame
-    assert row["evaluations_per_frame"] == {"part": 130.0, "body": 13.0}
+    # the filter's spend at 12 particles (the budget module) + the tracker's own 10 + 1
+    spend = evaluations_per_frame("hppf", 12)
+    assert row["evaluations_per_frame"] == {"part": spend.part + 10.0, "body": spend.body + 1.0}
     assert row["evaluations_per_s"] > 0 and row["peak_rss_mb"] > 50
     base = r["baseline"]
     assert base["unbatched"] and (base["particles"], base["cameras"]) == (200, 4)
