@@ -61,8 +61,8 @@ hppf_tracker:
       - head
       - left_thigh
       - right_thigh
-      global_weight: global_parts
-      estimate_radius_m: 0.05
+      global_weight: global
+      estimate_radius_m: 0.1
       apf_layers: 5
       apf_survival_target: 0.5
       apf_beta_max: 64.0

@@ -129,8 +129,8 @@ class FilterConfig:
     level1_global: bool = False
     level1_parts: list[str] = dataclasses.field(
         default_factory=lambda: ["head", "left_thigh", "right_thigh"])
-    global_weight: str = "global_parts"
-    estimate_radius_m: float = 0.05
+    global_weight: str = "global"
+    estimate_radius_m: float = 0.1
     apf_layers: int = 5
     apf_survival_target: float = 0.5
     apf_beta_max: float = 64.0

@@ -38,7 +38,12 @@ times the partition likelihoods each particle carried through its levels: with
 ``filter.global_weight = "global_parts"``; the paper notes G alone "has adverse effects"
 because it rewards covering the silhouette, not fitting it), the estimate is the mean of
 the particles near the mode (:func:`~hppf_ros.filters.base.estimate_near_mode`), and the
-cloud is resampled (best 80 %) for the next frame.
+cloud is resampled (best 80 %) for the next frame. The default is the paper's G alone:
+the levels have already selected by the partition likelihoods, and weighing by them a
+second time makes the global weights so peaked that one particle takes the whole cloud
+and the estimate averages nothing (measured, 200 particles, 30 frames, 5 seeds, with
+``filter.estimate_radius_m`` 0.1: 47 mm mean, against 56 mm with ``global_parts`` and
+0.05).
 """
 
 from __future__ import annotations
