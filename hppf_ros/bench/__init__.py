@@ -1,6 +1,8 @@
 """Benchmarks: speed (``hppf bench speed``), accuracy (``hppf bench accuracy``) and reports.
 
 * :mod:`.machine`: the facts of the machine a number was measured on;
+* :mod:`.run`: the one track-and-score loop (HumanEva reader -> ``Tracker`` -> errors);
+* :mod:`.training`: held-out action primitive models per (C, D), cached;
 * :mod:`.speed`: per-configuration timing in a subprocess each (so peak memory is per
   configuration), with a baseline measured in the same run and the paper's 13 s/frame;
 * :mod:`.accuracy`: the paper's experiments (motion model, particles, cameras, sequences)
