@@ -104,6 +104,7 @@ def run_speed(args: argparse.Namespace) -> int:
 def run_accuracy(args: argparse.Namespace) -> int:
     """Run (or resume) the accuracy bench; print the goals; write JSON and the report."""
     from hppf_ros.bench import accuracy
+    from hppf_ros.bench.report import pm
 
     plan = accuracy.quick_plan() if args.quick else accuracy.full_plan(args.seeds, args.frames)
     if args.only:
@@ -118,8 +119,9 @@ def run_accuracy(args: argparse.Namespace) -> int:
     for c in result["aggregate"]:
         print(f"{c['experiment']:9s} {c['sequence']:8s} {c['camera_set']:11s} "
               f"{c['algorithm']:4s} B{c['budget_particles']:<5d} P{c['particles']:<5d} "
-              f"C{c['clusters']:<3d} D{c['length']:<2d} 3D {c['abs_mean']} ± {c['abs_std']} mm "
-              f"(rel {c['rel_mean']}), 2D {c['px_mean']} px, >100 mm: {c['frames_over_100mm']}")
+              f"C{c['clusters']:<3d} D{c['length']:<2d} 3D {pm(c['abs_mean'], c['abs_std'])} mm "
+              f"(rel {pm(c['rel_mean'], c['rel_std'])}), 2D {pm(c['px_mean'], c['px_std'])} px, "
+              f">100 mm: {c['frames_over_100mm']}")
     for g in result["goals"]:
         print(f"goal: {g['goal']}: {g['reached']} (target {g['target']}) "
               f"{'met' if g['met'] else 'NOT met, gap ' + str(g['gap'])}")
