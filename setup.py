@@ -6,8 +6,8 @@ wheels are deliberately *not* in ``install_requires``: on a real ROS 2 install t
 shadow the system rclpy. The Makefile installs them for the Python-only path.
 """
 
-from glob import glob
 import os
+from glob import glob
 
 from setuptools import find_packages, setup
 
@@ -32,7 +32,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.rviz")),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.rviz")
+         + [f"{PACKAGE}/resources/fastdds_profile.xml"]),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
     # Dependencies come from package.xml (rosdep) on a ROS install and from the Makefile's

@@ -31,6 +31,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -76,52 +77,30 @@ def console_script(name: str) -> list[str]:
     return [str(path)]
 
 
-#: Fast DDS participant profile with a 32 MB shared-memory segment. Fast DDS's default
-#: segment (512 KB) cannot hold one 656x490 rgb8 image (964 KB), so images fall back to
-#: fragmented UDP, where a lost fragment waits for the next heartbeat: measured here 0.25
-#: frames per second through the node with the default, 9.4 with this profile (4 cameras,
-#: lockstep, 200 particles).
-FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <transport_descriptors>
-    <transport_descriptor>
-      <transport_id>hppf_shm</transport_id>
-      <type>SHM</type>
-      <segment_size>33554432</segment_size>
-    </transport_descriptor>
-    <transport_descriptor>
-      <transport_id>hppf_udp</transport_id>
-      <type>UDPv4</type>
-    </transport_descriptor>
-  </transport_descriptors>
-  <participant profile_name="hppf_demo" is_default_profile="true">
-    <rtps>
-      <userTransports>
-        <transport_id>hppf_shm</transport_id>
-        <transport_id>hppf_udp</transport_id>
-      </userTransports>
-      <useBuiltinTransports>false</useBuiltinTransports>
-    </rtps>
-  </participant>
-</profiles>
-"""
+def fastdds_profile() -> Path:
+    """The shipped Fast DDS profile with a 32 MB shared-memory segment.
+
+    Fast DDS's default segment (512 KB) cannot hold one 656x490 rgb8 image (964 KB), so
+    images fall back to fragmented UDP, where a lost fragment waits for the next heartbeat:
+    measured here 0.25 frames per second through the node with the default, 9.4 with this
+    profile (4 cameras, lockstep, 200 particles). Installed for ROS users too, as
+    ``share/hppf_ros/config/fastdds_profile.xml``.
+    """
+    return Path(str(resources.files("hppf_ros") / "resources" / "fastdds_profile.xml"))
 
 
-def _ros_environment(folder: Path) -> dict[str, str]:
+def _ros_environment() -> dict[str, str]:
     """Loopback-only DDS with big-image transport; the caller's settings win.
 
     The caller's ``ROS_DOMAIN_ID`` is kept (pytest sets its own per session); without a
-    ``FASTDDS_DEFAULT_PROFILES_FILE`` of the caller's, :data:`FASTDDS_PROFILE` is written
-    into ``folder`` and used.
+    ``FASTDDS_DEFAULT_PROFILES_FILE`` of the caller's, :func:`fastdds_profile` is used.
     """
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     env.setdefault("PYTHONUNBUFFERED", "1")
     if "FASTDDS_DEFAULT_PROFILES_FILE" not in env:
-        profile = folder / "fastdds_profile.xml"
-        profile.write_text(FASTDDS_PROFILE, encoding="utf-8")
-        env["FASTDDS_DEFAULT_PROFILES_FILE"] = str(profile)
+        env["FASTDDS_DEFAULT_PROFILES_FILE"] = str(fastdds_profile())
     return env
 
 
@@ -176,7 +155,7 @@ def replay(bag: Path, cameras: list[str], snapshot_stamp: int, stamps: list[int]
     from hppf_ros.ros.recorder import ResultRecorder
 
     params = node_parameters(cameras, bag.parent / "tracker_node.yaml")
-    env = _ros_environment(bag.parent)
+    env = _ros_environment()
     # the recorder's rclpy context (this process) must use the same transport settings;
     # they are restored once it is created (the profile file is temporary)
     keys = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION",

@@ -20,7 +20,9 @@ REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 PKG = "hppf_ros"
 # The console scripts setup.py declares (read from its source, so a new one is checked too).
-CONSOLE_SCRIPTS = sorted(re.findall(r'"(\w+) = hppf_ros[\w.]*:main"', (REPO / "setup.py").read_text()))
+CONSOLE_SCRIPTS = sorted(
+    re.findall(r'"(\w+) = hppf_ros[\w.]*:main"', (REPO / "setup.py").read_text())
+)
 assert {"hppf", "tracker_node", "bag_player"} <= set(CONSOLE_SCRIPTS)
 # Added to the temporary copies of config/ and launch/ so the install rules are exercised
 # even while the repository's directories are still empty.
@@ -96,7 +98,9 @@ def test_install_has_ament_index_marker_and_manifest(prefix):
 @pytest.mark.parametrize("subdir", sorted(PROBES))
 def test_install_ships_every_config_and_launch_file(prefix, subdir):
     installed = sorted(p.name for p in (prefix / "share" / PKG / subdir).iterdir())
-    assert installed == sorted([*repo_files(subdir), PROBES[subdir]])
+    # config/ also gets the Fast DDS profile that lives with the package's resources
+    extra = ["fastdds_profile.xml"] if subdir == "config" else []
+    assert installed == sorted([*repo_files(subdir), PROBES[subdir], *extra])
 
 
 def test_console_scripts_land_where_ros2_run_looks(prefix):
