@@ -22,6 +22,10 @@ test: setup
 demo: setup
 	$(VENV)/bin/hppf demo
 
+bench: setup
+	$(VENV)/bin/hppf bench speed --particles 100,200,500,1000 --cameras 4 --json bench/speed.json --markdown bench/speed.md
+	$(VENV)/bin/hppf bench accuracy --quick --json bench/accuracy-quick.json --report bench/accuracy-quick
+
 lint: setup
 	$(VENV)/bin/ruff check hppf_ros test
 
