@@ -10,6 +10,7 @@ from hppf_ros.frame import CameraView, FrameSet
 from hppf_ros.observe import (
     ObserveError,
     Observer,
+    edge_mask,
     histograms,
     observe_frame_set,
     pixel_index,
@@ -156,3 +157,15 @@ def test_bad_images_name_the_camera(scene):
     adaptive.observe(scene["frame"])
     with pytest.raises(ObserveError, match="camera C5: image is"):
         adaptive.observe(scene["frame"][:100])
+
+
+def test_edge_maps_are_computed_on_demand_and_match_the_eager_functions(scene):
+    """The edge cue is off by default, so its maps cost nothing until someone reads them."""
+    cfg = ObserveConfig()
+    obs = Observer("C2", cfg, scene["background_frames"], shape=(H, W)).observe(scene["frame"])
+    assert obs._edge_maps is None
+    np.testing.assert_array_equal(obs.edges, edge_mask(scene["frame"], cfg.edge_threshold))
+    assert obs._edge_maps is not None
+    assert obs.edges is obs.edges  # computed once
+    assert obs.edges.sum() > 0
+    np.testing.assert_array_equal(obs.edge_map[obs.edges.astype(bool)], 1.0)

@@ -121,7 +121,7 @@ class _Maps:
     foreground_map: np.ndarray
     foreground: np.ndarray
     integral: np.ndarray
-    edge_map: np.ndarray
+    edge_map: np.ndarray | None
     colour: np.ndarray
     n_bins: int
 
@@ -218,7 +218,9 @@ class BodyLikelihood:
                 foreground_map=np.ascontiguousarray(obs.foreground_map, dtype=self.dtype),
                 foreground=np.ascontiguousarray(obs.foreground, dtype=np.uint8),
                 integral=obs.foreground_integral,
-                edge_map=np.ascontiguousarray(obs.edge_map, dtype=self.dtype),
+                # only when the edge cue is on: the edge maps are computed on demand
+                edge_map=(np.ascontiguousarray(obs.edge_map, dtype=self.dtype)
+                          if self.config.edges else None),
                 colour=np.ascontiguousarray(obs.colour),
                 n_bins=int(obs.colour_bins),
             ))

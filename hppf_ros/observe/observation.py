@@ -10,13 +10,16 @@ an ``Observation`` whose maps are C-contiguous ``(H, W)`` arrays ready for
   smoothly with projection error instead of flipping at the silhouette border;
 - ``foreground_integral`` int32 ``(H + 1, W + 1)``: ``cv2.integral`` of the mask, for
   foreground counts in boxes (``sampling.box_sums``), used by the global likelihood;
-- ``edges`` uint8 0/1 and ``edge_map`` float32 proximity ``exp(-d / scale)`` (``edges``);
+- ``edges`` uint8 0/1 and ``edge_map`` float32 proximity ``exp(-d / scale)`` (``edges``),
+  computed on first access (from the grey image kept for it): the edge cue is off by
+  default, and the distance transform behind ``edge_map`` is the costliest map here;
 - ``colour`` int16 bin labels (``colour``), ``colour_bins`` of them;
 - ``foreground_ready`` False while an adaptive background model warms up (its mask is
   then empty; see ``background``).
 
 Cost, measured on a 656x490 frame on the 2-core development machine: about 5.5 ms per
-camera with one background set, 7 ms with two (``test_observe_scene`` prints it).
+camera with one background set, 7 ms with two (``test_observe_scene`` prints it), of which
+the edge maps, when asked for, are about 2 ms.
 """
 
 from __future__ import annotations
@@ -40,6 +43,20 @@ from hppf_ros.observe.edges import grey, non_edges, proximity
 from hppf_ros.observe.errors import ObserveError
 
 
+@dataclasses.dataclass(frozen=True)
+class EdgeSource:
+    """What the edge maps of one image are made from: its grey image and the settings."""
+
+    grey: np.ndarray
+    threshold: float
+    distance_scale_px: float
+
+    def maps(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(edges uint8 0/1, edge_map float32 proximity)``, both ``(H, W)``."""
+        non_edge = non_edges(self.grey, self.threshold)
+        return (non_edge == 0).view(np.uint8), proximity(non_edge, self.distance_scale_px)
+
+
 @dataclasses.dataclass
 class Observation:
     """Per-frame, per-camera observation maps (see the module docstring)."""
@@ -48,16 +65,32 @@ class Observation:
     foreground: np.ndarray
     foreground_map: np.ndarray
     foreground_integral: np.ndarray
-    edges: np.ndarray
-    edge_map: np.ndarray
+    edge_source: EdgeSource
     colour: np.ndarray
     colour_bins: int
     foreground_ready: bool = True
+    _edge_maps: tuple[np.ndarray, np.ndarray] | None = dataclasses.field(
+        default=None, init=False, repr=False, compare=False)
 
     @property
     def shape(self) -> tuple[int, int]:
         """Image size ``(H, W)`` in pixels."""
         return (int(self.foreground.shape[0]), int(self.foreground.shape[1]))
+
+    def _edges_computed(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._edge_maps is None:
+            self._edge_maps = self.edge_source.maps()
+        return self._edge_maps
+
+    @property
+    def edges(self) -> np.ndarray:
+        """Sobel edge mask ``(H, W)`` uint8 0/1 (computed on first access)."""
+        return self._edges_computed()[0]
+
+    @property
+    def edge_map(self) -> np.ndarray:
+        """Edge proximity ``exp(-d / scale)`` ``(H, W)`` float32 (computed on first access)."""
+        return self._edges_computed()[1]
 
 
 class Observer:
@@ -134,16 +167,13 @@ class Observer:
                 fg_map, (0, 0), cfg.foreground_blur_sigma_px, borderType=cv2.BORDER_REPLICATE
             )
         integral = cv2.integral(mask, sdepth=cv2.CV_32S)
-        non_edge = non_edges(grey(image), cfg.edge_threshold)
-        edges = (non_edge == 0).view(np.uint8)
-        edge_map = proximity(non_edge, cfg.edge_distance_scale_px)
         return Observation(
             camera=self.camera,
             foreground=mask,
             foreground_map=fg_map,
             foreground_integral=integral,
-            edges=edges,
-            edge_map=edge_map,
+            edge_source=EdgeSource(grey(image), cfg.edge_threshold,
+                                   cfg.edge_distance_scale_px),
             colour=self.quantiser.labels(image),
             colour_bins=self.quantiser.n_bins,
             foreground_ready=ready,
