@@ -36,6 +36,25 @@ def test_blob_removal_keeps_10_px_and_drops_9_px():
     assert remove_small_blobs(np.zeros((5, 5), bool), 10).sum() == 0
 
 
+def test_blob_removal_with_more_labels_than_fit_in_uint8():
+    """Over 256 components take the int32 path; both paths give the same masks."""
+    rng = np.random.default_rng(3)
+    mask = np.zeros((150, 160), np.uint8)
+    sizes = {}
+    for i in range(400):  # 400 separate runs of 1..18 px: 400 components
+        r, c, n = 3 * (i // 8), 20 * (i % 8), int(rng.integers(1, 19))
+        _blob(mask, r, c, n)
+        sizes[(r, c)] = n
+    out = remove_small_blobs(mask, 10)
+    assert out.sum() == sum(n for n in sizes.values() if n >= 10)
+    for (r, c), n in sizes.items():
+        assert out[r, c:c + n].all() == (n >= 10)
+    largest = remove_small_blobs(mask, 1, keep_largest=True)
+    assert largest.sum() == max(sizes.values())
+    few = mask[:30]  # 80 components: the uint8 path, same answer on the same pixels
+    np.testing.assert_array_equal(remove_small_blobs(few, 10), out[:30])
+
+
 def test_risk_lookup_by_camera_name():
     cfg = ObserveConfig()
     assert [log10_risk_for(c, cfg) for c in ("C1", "C2", "C3", "C4")] == [80, 60, 30, 80]

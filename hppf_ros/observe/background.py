@@ -70,16 +70,28 @@ def remove_small_blobs(mask: np.ndarray, min_px: int, keep_largest: bool = False
     ``keep_largest`` only the largest surviving component is kept (the toolbox option).
     """
     mask = np.ascontiguousarray(mask, dtype=np.uint8) if mask.dtype != np.uint8 else mask
-    # Areas by bincount: cv2.connectedComponentsWithStats costs 3x more for stats we ignore.
+    # Areas by histogram: cv2.connectedComponentsWithStats costs 3x more for stats we ignore.
     count, labels = cv2.connectedComponents(mask, connectivity=4, ltype=cv2.CV_32S)
-    areas = np.bincount(labels.ravel(), minlength=count)
+    # Up to 256 labels (the usual case: a person and some noise specks) the labels fit in
+    # uint8, where cv2.calcHist and cv2.LUT do the counting and the look-up in half the
+    # time of np.bincount and np.take on the int32 labels.
+    small = count <= 256
+    if small:
+        labels = labels.astype(np.uint8)
+        areas = cv2.calcHist([labels], [0], None, [256], [0, 256]).ravel()[:count]
+    else:
+        areas = np.bincount(labels.ravel(), minlength=count)
     areas[0] = 0  # label 0 is the background
     keep = areas >= max(int(min_px), 1)
     if keep_largest and count > 1 and keep.any():
         keep = np.zeros_like(keep)
         keep[int(np.argmax(areas))] = True
     keep[0] = False
-    return np.take(keep.astype(np.uint8), labels)
+    if not small:
+        return np.take(keep.astype(np.uint8), labels)
+    table = np.zeros(256, np.uint8)
+    table[:count] = keep
+    return cv2.LUT(labels, table)
 
 
 def _as_frame_sets(camera: str, background_sets: object) -> list[list[np.ndarray]]:
