@@ -39,6 +39,7 @@ import time
 from collections.abc import Sequence
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from hppf_ros.config import TrackerConfig
 from hppf_ros.estimate import Estimate
@@ -70,6 +71,11 @@ class Tracker:
                  apm: ActionPrimitiveModel | None = None) -> None:
         self.config = TrackerConfig() if config is None else config
         cfg = self.config
+        # One BLAS thread, process-wide (BLAS pools are per process): a frame makes
+        # thousands of small BLAS products (projections, the motion model) on which
+        # OpenBLAS threads only wait for each other; on the shared 2-core machine they
+        # made a 200k-point projection's median 5x slower (7.5 against 1.5 ms).
+        threadpool_limits(limits=1, user_api="blas")
         if cfg.particles < 2:
             raise TrackerError(f"particles: need at least 2, got {cfg.particles}")
         self.motion = (MotionModel(apm, cfg.motion) if apm is not None
