@@ -53,7 +53,8 @@ hppf_tracker:
       diffusion_leg_rad: 0.1
     filter:
       survival: 0.8
-      velocity_gain: 0.0
+      velocity_gain: 1.0
+      velocity_frames: 3
       nudge_scale: 0.25
       nudge_by: level
       level1_global: false

@@ -98,8 +98,9 @@ class FilterConfig:
 
     ``survival``: fraction of particles (best by weight) allowed to survive a resampling,
     the paper's 80 %. ``velocity_gain``: every particle's root x and y first move by
-    this fraction of the last estimated frame-to-frame change (constant velocity; 0 = the
-    paper's pure diffusion). ``level1_global``: level 1 (torso/global) is also weighed by the
+    this fraction of the estimated velocity, the mean frame-to-frame change over the last
+    ``velocity_frames`` estimates (constant velocity; 0 = the paper's pure diffusion).
+    ``level1_global``: level 1 (torso/global) is also weighed by the
     global likelihood G (the torso alone says little about where the body is; costs P more
     body evaluations). ``level1_parts``: body parts (``hppf_ros.model.shape.PART_NAMES``)
     weighed at level 1 besides the torso, at the values the particles carry from the last
@@ -123,7 +124,8 @@ class FilterConfig:
     """
 
     survival: float = 0.8
-    velocity_gain: float = 0.0
+    velocity_gain: float = 1.0
+    velocity_frames: int = 3
     nudge_scale: float = 0.25
     nudge_by: str = "level"
     level1_global: bool = False

@@ -245,3 +245,21 @@ def test_filters_are_deterministic_and_find_a_displaced_pose(cls):
     assert mean_joint_error(start, target) > 0.12
     # Diffusion (0.1 rad per limb angle per frame) keeps the cloud a few cm wide.
     assert np.mean(runs[0][-4:]) < 0.06
+
+
+def test_drift_moves_root_xy_by_the_mean_velocity_of_the_last_frames():
+    from hppf_ros.filters.base import drift
+    history = np.zeros((5, 24))
+    # a steady 0.06 m/frame walk along y with a 0.03 m jitter on the last estimate
+    history[:, PARAM_INDEX["root_y"]] = [0.0, 0.06, 0.12, 0.18, 0.27]
+    history[:, PARAM_INDEX["body_yaw"]] = [0.0, 0.1, 0.2, 0.3, 0.4]
+    particles = np.zeros((3, 24))
+    moved = drift(particles, history, gain=1.0, frames=3)
+    assert np.allclose(moved[:, PARAM_INDEX["root_y"]], 0.07)   # (0.27 - 0.06) / 3
+    assert np.allclose(drift(particles, history, 1.0, 1)[:, PARAM_INDEX["root_y"]], 0.09)
+    assert np.allclose(drift(particles, history[:2], 1.0, 3)[:, PARAM_INDEX["root_y"]], 0.06)
+    changed = np.flatnonzero(np.any(moved != particles, axis=0))
+    assert list(changed) == [PARAM_INDEX["root_y"]]   # never the yaw
+    assert drift(particles, history[:1], 1.0, 3) is particles
+    with pytest.raises(ValueError, match="velocity_frames"):
+        drift(particles, history, 1.0, 0)

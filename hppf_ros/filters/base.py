@@ -171,17 +171,28 @@ def estimate_near_mode(particles: np.ndarray, weights: np.ndarray, shape: BodySh
 VELOCITY_INDEX: np.ndarray = index_of("root_x", "root_y")
 
 
-def drift(particles: np.ndarray, history: np.ndarray | None, gain: float) -> np.ndarray:
-    """Particles moved by ``gain`` x the last estimated change of root x and y.
+def drift(particles: np.ndarray, history: np.ndarray | None, gain: float,
+          frames: int = 1) -> np.ndarray:
+    """Particles moved by ``gain`` x the estimated root x/y velocity (m per frame).
 
     The paper diffuses the global parameters only; a walking subject then moves about one
     diffusion sigma per frame (1.3 m/s at 20 fps) and the cloud lags behind. Any steady
-    translation is followed for free this way; diffusion still covers the change.
+    translation is followed for free this way; diffusion still covers the change. The
+    velocity is the mean change over the last ``frames`` estimates (fewer while the
+    history is short): one frame's change carries the estimate's own jitter (a 3-4 cm
+    error either way) into every particle and feeds back, while a walk's pace is steady
+    over a few frames (measured on the synthetic walk, HPPF 200 particles, 30 frames,
+    seeds 0-4: one frame 58/47/41 mm mean on seeds 0-2, worse than no drift on seed 0;
+    three frames 37/44/51/45/41 mm against 44/46/51/46/46 without drift).
     """
+    if frames < 1:
+        raise ValueError(f"filter.velocity_frames: need >= 1, got {frames}")
     if gain == 0 or history is None or len(history) < 2:
         return particles
+    k = min(int(frames), len(history) - 1)
     out = particles.copy()
-    out[:, VELOCITY_INDEX] += gain * (history[-1, VELOCITY_INDEX] - history[-2, VELOCITY_INDEX])
+    out[:, VELOCITY_INDEX] += gain * (history[-1, VELOCITY_INDEX]
+                                      - history[-1 - k, VELOCITY_INDEX]) / k
     return out
 
 
@@ -225,7 +236,8 @@ class ParticleFilter:
         """One frame: the filter's schedule on the likelihood's current observations."""
         if self.particles is None:
             raise RuntimeError(f"{self.name}: step() before initialise()")
-        self.particles = drift(self.particles, history, self.config.velocity_gain)
+        self.particles = drift(self.particles, history, self.config.velocity_gain,
+                               self.config.velocity_frames)
         result = self._step(history, rng)
         self.total = self.total + result.evaluations
         return result

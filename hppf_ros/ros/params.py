@@ -56,6 +56,7 @@ RANGES: tuple[tuple[str, tuple[float, float]], ...] = (
     ("filter.survival", (0.0, 1.0)),
     ("filter.nudge_scale", (0.0, 10.0)),
     ("filter.velocity_gain", (0.0, 10.0)),
+    ("filter.velocity_frames", (1, 32)),
     ("filter.*_m", (0.0, 100.0)),
     ("filter.apf_layers", (1, 1000)),
     ("filter.apf_survival_target", (0.0, 1.0)),
