@@ -57,7 +57,7 @@ DEFAULT_LOCKSTEP_TIMEOUT_S = 30.0
 #: Lockstep gives up when the answer topic has had no publisher for this long.
 LOCKSTEP_GONE_S = 2.0
 #: Longest wait for the readers to acknowledge a group's messages of a latched topic.
-LATCHED_ACK_TIMEOUT_S = 2.0
+LATCHED_ACK_TIMEOUT_S = 10.0
 CLOCK_TOPIC = "/clock"
 EXTRINSICS_SUFFIX = "/extrinsics"
 TRANSFORM_STAMPED_TYPE = "geometry_msgs/msg/TransformStamped"

@@ -51,7 +51,7 @@ def background_topic(camera: str) -> str:
 
 
 #: A camera's background frames count as complete once none arrived for this long.
-BACKGROUND_SETTLE_S = 0.5
+BACKGROUND_SETTLE_S = 1.0
 
 
 class BackgroundCollector:
