@@ -13,20 +13,11 @@ from __future__ import annotations
 import numpy as np
 
 from hppf_ros.joints import JOINT_INDEX
+from hppf_ros.model.fit import PART_BONES
 from hppf_ros.model.kinematics import joint_positions
 from hppf_ros.model.shape import PART_NAMES, PART_PARTITION, BodyShape
 
-# The joints each part's frustum spans.
-_PART_JOINTS = {
-    "torso": ("pelvis", "thorax"), "head": ("thorax", "head"),
-    "left_upper_arm": ("left_shoulder", "left_elbow"),
-    "left_lower_arm": ("left_elbow", "left_wrist"),
-    "right_upper_arm": ("right_shoulder", "right_elbow"),
-    "right_lower_arm": ("right_elbow", "right_wrist"),
-    "left_thigh": ("left_hip", "left_knee"), "left_shin": ("left_knee", "left_ankle"),
-    "right_thigh": ("right_hip", "right_knee"), "right_shin": ("right_knee", "right_ankle"),
-}
-PART_JOINTS = [[JOINT_INDEX[j] for j in _PART_JOINTS[p]] for p in PART_NAMES]
+PART_JOINTS = [[JOINT_INDEX[j] for j in PART_BONES[p]] for p in PART_NAMES]
 
 
 class JointLikelihood:

@@ -58,8 +58,8 @@ RANGE_WEIGHT = 0.05
 RESTART_ERROR = 0.04
 _EPS = 1e-6
 
-# Bone (joint pair) whose median length gives each part's length.
-_PART_BONES: dict[str, tuple[str, str]] = {
+#: The joint pair each part's frustum spans; its median length gives the part's length.
+PART_BONES: dict[str, tuple[str, str]] = {
     "torso": ("pelvis", "thorax"), "head": ("thorax", "head"),
     "left_upper_arm": ("left_shoulder", "left_elbow"),
     "left_lower_arm": ("left_elbow", "left_wrist"),
@@ -68,7 +68,7 @@ _PART_BONES: dict[str, tuple[str, str]] = {
     "left_thigh": ("left_hip", "left_knee"), "left_shin": ("left_knee", "left_ankle"),
     "right_thigh": ("right_hip", "right_knee"), "right_shin": ("right_knee", "right_ankle"),
 }
-assert set(_PART_BONES) == set(PART_NAMES)
+assert set(PART_BONES) == set(PART_NAMES)
 
 
 class FitError(ValueError):
@@ -97,7 +97,7 @@ def fit_shape(joints: np.ndarray) -> BodyShape:
     """Body shape from a joint sequence ``(T, 15, 3)`` in metres (see module docstring)."""
     joints = _check_joints(joints).reshape(-1, N_JOINTS, 3)
     bones = {part: float(np.median(np.linalg.norm(_j(joints, a) - _j(joints, b), axis=-1)))
-             for part, (a, b) in _PART_BONES.items()}
+             for part, (a, b) in PART_BONES.items()}
     hip_half = float(np.median(np.linalg.norm(
         _j(joints, "left_hip") - _j(joints, "right_hip"), axis=-1))) / 2
     thorax = _j(joints, "thorax")

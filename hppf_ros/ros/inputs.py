@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from hppf_ros.camera.extrinsics import optical_frame_id
+from hppf_ros.data.bag import topics
 from hppf_ros.data.messages import (
     MessageError,
     camera_from_info_message,
@@ -31,13 +32,17 @@ from hppf_ros.frame import CameraView, FrameSet
 
 
 def image_topic(camera: str) -> str:
-    """Relative input topic of a camera's images (resolved in the node's namespace)."""
-    return f"{camera}/image_raw"
+    """Relative input topic of a camera's images (resolved in the node's namespace).
+
+    The bag's absolute name without its leading slash, so a bag replayed into a node in
+    the root namespace lines up and a namespaced node can be remapped as a whole.
+    """
+    return topics.image_topic(camera).lstrip("/")
 
 
 def camera_info_topic(camera: str) -> str:
     """Relative input topic of a camera's calibration."""
-    return f"{camera}/camera_info"
+    return topics.camera_info_topic(camera).lstrip("/")
 
 
 def extrinsics_topic(camera: str) -> str:
@@ -47,7 +52,7 @@ def extrinsics_topic(camera: str) -> str:
 
 def background_topic(camera: str) -> str:
     """Relative latched topic of a camera's background (empty-room) frames."""
-    return f"{camera}/background"
+    return topics.background_topic(camera).lstrip("/")
 
 
 #: A camera's background frames count as complete once none arrived for this long.
