@@ -28,7 +28,7 @@ from hppf_ros.camera import Camera
 from hppf_ros.config import LikelihoodConfig, ModelConfig
 from hppf_ros.likelihood import alignment
 from hppf_ros.likelihood.footprint import Footprints, footprints
-from hppf_ros.likelihood.occlusion import covered
+from hppf_ros.likelihood.occlusion import covered_points_last
 from hppf_ros.likelihood.parts import (
     PARTITION_PARTS,
     colour_match,
@@ -150,9 +150,7 @@ class _Geometry:
 
 def _covered_last(fp: Footprints, ids: np.ndarray, uv: np.ndarray) -> np.ndarray:
     """Visibility ``(C, P, K, N)`` of points ``uv (C, P, K, N, 2)`` (points-last layout)."""
-    u = np.moveaxis(uv[..., 0], -1, 0)
-    v = np.moveaxis(uv[..., 1], -1, 0)
-    return ~np.moveaxis(covered(fp, ids, u, v), 0, -1)
+    return ~covered_points_last(fp, ids, uv[..., 0], uv[..., 1])
 
 
 class BodyLikelihood:

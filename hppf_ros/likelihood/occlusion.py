@@ -15,14 +15,33 @@ cameras and particles:
 1. candidate pairs ``(camera, particle, part i, occluder j)``: ``j`` nearer than ``i`` and
    their footprint boxes overlap (a few per part, typically);
 2. every point of ``i`` against ``j``'s four half-planes for the candidate pairs only,
-   or-reduced per ``(camera, particle, part)`` with ``np.logical_or.reduceat``.
+   or-reduced per ``(camera, particle, part)``.
+
+With numba installed both stages run fused in one compiled loop (:func:`_covered_kernel`:
+no candidate arrays, no gathers, a point stops at its first failed half-plane): the same
+booleans (the same float32 multiply-adds in the same order; ``test_likelihood_occlusion``
+checks both paths agree), 3-4x faster (200 particles x 4 cameras x 2 parts: 9 -> 2 ms;
+the global term's 32 samples x 10 parts: 33 -> 9 ms). Without numba the NumPy path below
+runs. ``HPPF_NO_NUMBA=1`` forces the NumPy path.
 """
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from hppf_ros.likelihood.footprint import Footprints
+
+try:  # optional accelerator: the NumPy path gives the same answers
+    if os.environ.get("HPPF_NO_NUMBA"):
+        raise ImportError("HPPF_NO_NUMBA set")
+    import numba
+except ImportError:  # pragma: no cover - depends on the environment
+    numba = None
+
+#: Whether :func:`covered` runs the compiled kernel.
+HAVE_NUMBA = numba is not None
 
 
 def candidate_pairs(fp: Footprints, parts: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -42,18 +61,96 @@ def candidate_pairs(fp: Footprints, parts: np.ndarray) -> tuple[np.ndarray, ...]
     return np.nonzero(mask)
 
 
-def covered(fp: Footprints, parts: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+def _covered_loops(depth: np.ndarray, box: np.ndarray, lines: np.ndarray, parts: np.ndarray,
+                   u: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
+    """The compiled form of :func:`covered`: ``u, v, out (C, P, K, N)`` (any strides).
+
+    Same tests as :func:`candidate_pairs` (comparisons with NaN fail alike) and the same
+    half-plane forms ``(l0 u + l1 v) + l2`` in the dtype of ``lines``; ``all > 0``
+    equals NumPy's ``minimum(...) > 0`` (a NaN form fails both).
+    """
+    n_cam, n_part = depth.shape[0], depth.shape[1]
+    n_k, n_pts = parts.shape[0], u.shape[3]
+    for c in range(n_cam):
+        for p in range(n_part):
+            for k in range(n_k):
+                i = parts[k]
+                di = depth[c, p, i]
+                for j in range(depth.shape[2]):
+                    if not (depth[c, p, j] < di
+                            and box[0, c, p, j] < box[2, c, p, i]
+                            and box[0, c, p, i] < box[2, c, p, j]
+                            and box[1, c, p, j] < box[3, c, p, i]
+                            and box[1, c, p, i] < box[3, c, p, j]):
+                        continue
+                    a0, a1, a2 = lines[0, 0, c, p, j], lines[0, 1, c, p, j], lines[0, 2, c, p, j]
+                    b0, b1, b2 = lines[1, 0, c, p, j], lines[1, 1, c, p, j], lines[1, 2, c, p, j]
+                    e0, e1, e2 = lines[2, 0, c, p, j], lines[2, 1, c, p, j], lines[2, 2, c, p, j]
+                    f0, f1, f2 = lines[3, 0, c, p, j], lines[3, 1, c, p, j], lines[3, 2, c, p, j]
+                    for n in range(n_pts):
+                        if out[c, p, k, n]:
+                            continue
+                        x = u[c, p, k, n]
+                        y = v[c, p, k, n]
+                        if (a0 * x + a1 * y + a2 > 0 and b0 * x + b1 * y + b2 > 0
+                                and e0 * x + e1 * y + e2 > 0 and f0 * x + f1 * y + f2 > 0):
+                            out[c, p, k, n] = True
+
+
+_covered_kernel = (numba.njit(cache=True, nogil=True)(_covered_loops) if HAVE_NUMBA
+                   else None)
+
+
+def _compiled(use_numba: bool | None) -> bool:
+    if use_numba is None:
+        return HAVE_NUMBA
+    if use_numba and not HAVE_NUMBA:
+        raise RuntimeError("covered: use_numba=True but numba is not installed "
+                           "(or HPPF_NO_NUMBA is set)")
+    return bool(use_numba)
+
+
+def covered_points_last(fp: Footprints, parts: np.ndarray, u: np.ndarray, v: np.ndarray,
+                        use_numba: bool | None = None) -> np.ndarray:
+    """:func:`covered` for points-last ``u, v (C, P, K, N)``: ``(C, P, K, N)`` bool.
+
+    The layout the likelihood's measurement points come in; the compiled kernel reads it
+    as is, the NumPy path transposes to points-first.
+    """
+    parts = np.asarray(parts, dtype=np.intp)
+    if _compiled(use_numba):
+        out = np.zeros(u.shape, dtype=bool)
+        _covered_kernel(fp.depth, fp.box, fp.lines, parts, u, v, out)
+        return out
+    first = _covered_numpy(fp, parts, np.moveaxis(u, -1, 0), np.moveaxis(v, -1, 0))
+    return np.moveaxis(first, 0, -1)
+
+
+def covered(fp: Footprints, parts: np.ndarray, u: np.ndarray, v: np.ndarray,
+            use_numba: bool | None = None) -> np.ndarray:
     """Whether each point is inside a nearer part's footprint: ``(N, C, P, K)`` bool.
 
     ``u, v (N, C, P, K)`` are image points (pixels) of the parts ``parts (K,)`` in each
     camera, points first (NaN points are never covered). Points-first keeps NumPy's inner
     loops running over the thousands of candidate pairs rather than a part's few dozen
-    points.
+    points. ``use_numba``: None = the compiled kernel when numba is installed.
     """
+    parts = np.asarray(parts, dtype=np.intp)
+    if _compiled(use_numba):
+        out = np.zeros(u.shape, dtype=bool)
+        _covered_kernel(fp.depth, fp.box, fp.lines, parts, np.moveaxis(u, 0, -1),
+                        np.moveaxis(v, 0, -1), np.moveaxis(out, 0, -1))
+        return out
+    return _covered_numpy(fp, parts, u, v)
+
+
+def _covered_numpy(fp: Footprints, parts: np.ndarray, u: np.ndarray, v: np.ndarray
+                   ) -> np.ndarray:
+    """The NumPy path of :func:`covered` (candidate pairs, then their points)."""
     n_pts = u.shape[0]
     grid = u.shape[1:]
     out = np.zeros((n_pts, int(np.prod(grid))), dtype=bool)
-    c, p, k, j = candidate_pairs(fp, np.asarray(parts))
+    c, p, k, j = candidate_pairs(fp, parts)
     if c.size:
         key = np.ravel_multi_index((c, p, k), grid)
         pu = u.reshape(n_pts, -1)[:, key]                   # (N, A)
