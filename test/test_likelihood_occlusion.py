@@ -1,5 +1,6 @@
 """The compiled occlusion kernel against the NumPy path: the same booleans, both layouts."""
 
+import cv2
 import numpy as np
 import pytest
 from likelihood_scene import SHAPE, ring_cameras, true_pose
@@ -54,3 +55,28 @@ def test_numpy_path_points_last_is_the_transpose():
                                np.moveaxis(v[..., parts], 0, -1), use_numba=False)
     np.testing.assert_array_equal(last, np.moveaxis(first, 0, -1))
     assert first.any() and not first.all()
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_global_counts_numba_and_numpy_agree(dtype):
+    """A and I of the global term: the fused loop sums in float64, NumPy in float32."""
+    if not HAVE_NUMBA:
+        pytest.skip("numba is not installed: only the NumPy path exists here")
+    rng = np.random.default_rng(4)
+    params = true_pose()[None] + rng.normal(0, 0.25, (40, 24)) * (np.arange(24) >= 3)
+    params[5, 3:] = np.nan                                       # NaN areas spread (both)
+    cams = ring_cameras()
+    fp = footprints(forward_kinematics(params.astype(dtype), SHAPE), SHAPE, cams)
+    masks = [(rng.random((cam.height, cam.width)) < 0.5).astype(np.uint8) for cam in cams]
+    masks[1][:, : cams[1].width // 2] = 0                         # a half-empty view
+    integrals = [cv2.integral(m, sdepth=cv2.CV_32S) for m in masks]
+    fast = alignment.counts(fp, masks, integrals, 8, 4, 0.25, use_numba=True)
+    slow = alignment.counts(fp, masks, integrals, 8, 4, 0.25, use_numba=False)
+    for f, s in zip(fast, slow, strict=True):
+        assert np.array_equal(np.isnan(f), np.isnan(s))
+        np.testing.assert_allclose(f, s, rtol=2e-6 if dtype == np.float32 else 1e-12,
+                                   atol=1e-3)
+    area, on_fg = slow[1], slow[2]
+    ok = ~np.isnan(area)
+    assert ok.sum() == area.size - len(cams)
+    assert (area[ok] > 100).all() and (on_fg[ok] < area[ok]).all()

@@ -24,6 +24,13 @@ footprint quad (:mod:`hppf_ros.likelihood.footprint`):
 
 The error against a full-resolution rasterisation is measured in
 ``test/test_likelihood_global.py``.
+
+With numba installed (:data:`hppf_ros.likelihood.occlusion.HAVE_NUMBA`) ``A`` and ``I``
+come from one compiled loop per camera (:func:`_area_loops`: sample, occlusion test,
+pixel look-up and sums fused, no ``(S, C, P, 10)`` temporaries): the same samples and
+tests, summed in float64 instead of NumPy's float32 pairwise sums, so ``A`` and ``I``
+agree with the NumPy path to float32 rounding (1e-6 relative, checked in
+``test_likelihood_occlusion``). log_global of 1000 particles x 4 cameras: 24 -> 13 ms.
 """
 
 from __future__ import annotations
@@ -31,7 +38,7 @@ from __future__ import annotations
 import numpy as np
 
 from hppf_ros.likelihood.footprint import Footprints
-from hppf_ros.likelihood.occlusion import covered
+from hppf_ros.likelihood.occlusion import HAVE_NUMBA, _compiled, covered, numba
 from hppf_ros.model.shape import N_PARTS
 from hppf_ros.observe import box_sums, pixel_index, take
 
@@ -106,14 +113,112 @@ def model_boxes(part_boxes: np.ndarray, growth: float, shape: tuple[int, int]) -
     return np.nan_to_num(boxes, nan=0.0).astype(np.int64)
 
 
+def _area_loops(c: int, corners: np.ndarray, depth: np.ndarray, box: np.ndarray,
+                lines: np.ndarray, coef: np.ndarray, cells: float, mask: np.ndarray,
+                area_out: np.ndarray, on_fg_out: np.ndarray) -> None:
+    """``A`` and ``I`` of camera ``c`` for every particle (the compiled path of :func:`counts`).
+
+    Per part and sample: the point and area of :func:`samples` (same float32 operations in
+    the same order), dropped when a nearer part's quad holds it (the tests of
+    :func:`hppf_ros.likelihood.occlusion.covered`) or when it is outside the image
+    (``pixel_index``'s rule), else summed into ``area_out[p]`` and, on foreground, into
+    ``on_fg_out[p]`` (float64).
+    """
+    height, width = mask.shape
+    n_part, n_k, n_s = depth.shape[1], depth.shape[2], coef.shape[0]
+    half = corners.dtype.type(0.5)
+    occluders = np.empty(n_k, np.intp)
+    for p in range(n_part):
+        total = 0.0
+        on_fg = 0.0
+        for k in range(n_k):
+            cu0, cu1, cu2, cu3 = (corners[0, 0, c, p, k], corners[0, 1, c, p, k],
+                                  corners[0, 2, c, p, k], corners[0, 3, c, p, k])
+            cv0, cv1, cv2, cv3 = (corners[1, 0, c, p, k], corners[1, 1, c, p, k],
+                                  corners[1, 2, c, p, k], corners[1, 3, c, p, k])
+            j0 = (cu3 - cu0) * (cv1 - cv0) - (cv3 - cv0) * (cu1 - cu0)
+            j1 = (cu2 - cu1) * (cv1 - cv0) - (cv2 - cv1) * (cu1 - cu0)
+            j2 = (cu2 - cu1) * (cv2 - cv3) - (cv2 - cv1) * (cu2 - cu3)
+            j3 = (cu3 - cu0) * (cv2 - cv3) - (cv3 - cv0) * (cu2 - cu3)
+            dk = depth[c, p, k]
+            n_occ = 0  # the occluder candidates of (c, p, k), as candidate_pairs picks them
+            for j in range(n_k):
+                if (depth[c, p, j] < dk
+                        and box[0, c, p, j] < box[2, c, p, k]
+                        and box[0, c, p, k] < box[2, c, p, j]
+                        and box[1, c, p, j] < box[3, c, p, k]
+                        and box[1, c, p, k] < box[3, c, p, j]):
+                    occluders[n_occ] = j
+                    n_occ += 1
+            for s in range(n_s):
+                w0, w1, w2, w3 = coef[s, 0], coef[s, 1], coef[s, 2], coef[s, 3]
+                x = w0 * cu0
+                x += w1 * cu1
+                x += w2 * cu2
+                x += w3 * cu3
+                y = w0 * cv0
+                y += w1 * cv1
+                y += w2 * cv2
+                y += w3 * cv3
+                jac = w0 * j0
+                jac += w1 * j1
+                jac += w2 * j2
+                jac += w3 * j3
+                a = abs(jac) / cells
+                if a != a:  # NaN area (part not in front): NumPy's w = NaN * 0 spreads it
+                    total += a
+                    on_fg += a
+                    continue
+                col = x + half
+                row = y + half
+                if not (col >= 0 and col < width and row >= 0 and row < height):
+                    continue
+                hidden = False
+                for q in range(n_occ):
+                    j = occluders[q]
+                    if (lines[0, 0, c, p, j] * x + lines[0, 1, c, p, j] * y
+                            + lines[0, 2, c, p, j] > 0
+                            and lines[1, 0, c, p, j] * x + lines[1, 1, c, p, j] * y
+                            + lines[1, 2, c, p, j] > 0
+                            and lines[2, 0, c, p, j] * x + lines[2, 1, c, p, j] * y
+                            + lines[2, 2, c, p, j] > 0
+                            and lines[3, 0, c, p, j] * x + lines[3, 1, c, p, j] * y
+                            + lines[3, 2, c, p, j] > 0):
+                        hidden = True
+                        break
+                if hidden:
+                    continue
+                total += a
+                if mask[int(row), int(col)]:
+                    on_fg += a
+        area_out[p] = total
+        on_fg_out[p] = on_fg
+
+
+_area_kernel = numba.njit(cache=True, nogil=True)(_area_loops) if HAVE_NUMBA else None
+
+
 def counts(fp: Footprints, foregrounds: list[np.ndarray], integrals: list[np.ndarray],
-           n_along: int, n_across: int, growth: float
+           n_along: int, n_across: int, growth: float, use_numba: bool | None = None
            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(F, A, I)`` per camera and particle, ``(C, P)`` float64 (see the module docstring).
 
     ``foregrounds`` are the cameras' binary ``(H, W)`` uint8 masks, ``integrals`` their
-    ``cv2.integral`` images.
+    ``cv2.integral`` images. ``use_numba``: None = the compiled loop when numba is there.
     """
+    if _compiled(use_numba):
+        n_cam, n_part = fp.depth.shape[:2]
+        F = np.empty((n_cam, n_part))
+        A = np.empty((n_cam, n_part))
+        I = np.empty((n_cam, n_part))  # noqa: E741 - as below
+        dt = fp.corners.dtype
+        coef = grid(n_along, n_across).astype(dt)
+        cells = dt.type(n_along * n_across)
+        for c, (mask, integral) in enumerate(zip(foregrounds, integrals, strict=True)):
+            _area_kernel(c, fp.corners, fp.depth, fp.box, fp.lines, coef, cells,
+                         np.ascontiguousarray(mask), A[c], I[c])
+            F[c] = box_sums(integral, model_boxes(fp.box[:, c], growth, mask.shape))
+        return F, A, I
     u, v, area = samples(fp, n_along, n_across)              # (S, C, P, 10)
     owned = ~covered(fp, np.arange(N_PARTS), u, v)
     n_cam, n_part = u.shape[1:3]
