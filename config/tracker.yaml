@@ -59,7 +59,6 @@ hppf_tracker:
       nudge_by: level
       level1_global: false
       level1_parts:
-      - head
       - left_thigh
       - right_thigh
       global_weight: global

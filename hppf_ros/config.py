@@ -130,7 +130,7 @@ class FilterConfig:
     nudge_by: str = "level"
     level1_global: bool = False
     level1_parts: list[str] = dataclasses.field(
-        default_factory=lambda: ["head", "left_thigh", "right_thigh"])
+        default_factory=lambda: ["left_thigh", "right_thigh"])
     global_weight: str = "global"
     estimate_radius_m: float = 0.1
     apf_layers: int = 5

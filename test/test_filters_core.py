@@ -111,8 +111,8 @@ def test_level_one_weighs_its_extra_parts_and_keeps_particles_whole():
     """Level 1 judges the torso by the carried head and thighs too, so it resamples rows."""
     target = standing()
     lik = JointLikelihood(SHAPE, target, s=0.03)
-    f = HPPF(FilterConfig(), lik, still_motion(), SHAPE, 100)
-    assert f.config.level1_parts == ["head", "left_thigh", "right_thigh"]
+    config = FilterConfig(level1_parts=["head", "left_thigh", "right_thigh"])
+    f = HPPF(config, lik, still_motion(), SHAPE, 100)
     cloud = np.repeat(target[None], 100, axis=0)
     hip = PARAM_INDEX["left_hip_flexion"]
     cloud[:, hip] += np.linspace(-0.6, 0.6, 100)        # the torso alone cannot tell these
@@ -171,8 +171,8 @@ def test_evaluation_counts_match_the_budget_helpers():
         assert lik.calls["parts"] == expected.part and lik.calls["global"] == expected.body
         f.step(None, np.random.default_rng(1))
         assert f.total.part == 2 * expected.part
-    # 10 parts + the 3 default level-1 parts (head, thighs) weighed a second time
-    assert evaluations_per_frame("hppf", 200) == Evaluations(part=2600, body=200)
+    # 10 parts + the 2 default level-1 parts (the thighs) weighed a second time
+    assert evaluations_per_frame("hppf", 200) == Evaluations(part=2400, body=200)
     assert evaluations_per_frame("hppf", 200, level1_parts=0).part == 2000
     assert evaluations_per_frame("apf", 200, level1_parts=3).part == 10000
     assert particles_for_budget("apf", evaluations_per_frame("hppf", 200), layers=5) == 40

@@ -65,8 +65,8 @@ def test_hppf_tracks_the_synthetic_walk_within_the_accuracy_floor(sequence):
     assert tracked.max() <= 150.0
     assert not any(e.lost for e in estimates)
     last = estimates[-1]
-    # the filter's budget (10 parts + the level-1 head and thighs) + the estimate's own 10 + 1
-    assert last.evaluations == {"part": 2610, "body": 201}
+    # the filter's budget (10 parts + the level-1 thighs) + the estimate's own 10 + 1
+    assert last.evaluations == {"part": 2410, "body": 201}
     assert set(last.timings_ms) == {"observation", "motion", "likelihood", "resampling",
                                     "estimate", "total"}
     assert last.part_confidence.shape == (10,) and 0 < last.confidence <= 1

@@ -46,7 +46,7 @@ def particles_for_budget(algorithm: str, budget: Evaluations | int, layers: int 
     """Most particles whose per-frame spend does not exceed ``budget`` (at least 2).
 
     ``budget`` is an :class:`Evaluations` (both counts must fit) or a part-evaluation count.
-    E.g. the HPPF at 200 particles with the default three level-1 parts spends 2600 part
+    E.g. the HPPF at 200 particles with the default two level-1 parts spends 2400 part
     and 200 body evaluations; the APF with 5 layers fits 40 particles into that (its
     5 body evaluations per particle are the binding count).
     """

@@ -28,10 +28,16 @@ the pelvis position and the heading, both legs (both arms and the head) much mor
 Level 1's evidence. The torso's own likelihood barely changes when the body moves 10 cm
 (its large frustum stays on the silhouette) and not at all with the heading; the paper's
 level 1 works because its torso edges constrain the root. Here level 1 also weighs the
-parts of ``filter.level1_parts`` (default: head and thighs, which hang from the torso and
-the pelvis) at the values the particles carry from the last frame, and then resamples
-whole particles, because the weights judged those carried limbs too (measured, same runs:
-59 mm mean with head and thighs, 75 mm without; they cost 3 P part evaluations).
+parts of ``filter.level1_parts`` (default: the thighs, which hang from the pelvis) at the
+values the particles carry from the last frame, and then resamples whole particles,
+because the weights judged those carried limbs too (measured, same runs: 59 mm mean with
+head and thighs, 75 mm without; they cost P part evaluations each). Not the head: the
+model's head reaches the HumanEva head joint, a fixed 316 mm from the thorax and some
+6 cm above the subject's real head top (humaneva.md), so it scores best with the body
+4-6 cm too low (scanned on the synthetic walk at the true limbs: torso + head + thighs
+peak 4 cm below the true root height, torso + thighs 1 cm above). Measured, HPPF 200
+particles, 30 frames, seeds 0-4, with the root drift: thighs alone 38/38/43/40/45 mm
+mean (max 54/58/72/81/70) against 37/44/51/45/41 (53/64/90/69/57) with the head.
 
 Then the global evaluation weighs whole particles with ``pi(p) G(I | p)`` (optionally
 times the partition likelihoods each particle carried through its levels: with
