@@ -25,7 +25,7 @@ footprint quad (:mod:`hppf_ros.likelihood.footprint`):
 The error against a full-resolution rasterisation is measured in
 ``test/test_likelihood_global.py``.
 
-With numba installed (:data:`hppf_ros.likelihood.occlusion.HAVE_NUMBA`) ``A`` and ``I``
+With numba installed (:mod:`hppf_ros.likelihood.jit`) ``A`` and ``I``
 come from one compiled loop per camera (:func:`_area_loops`: sample, occlusion test,
 pixel look-up and sums fused, no ``(S, C, P, 10)`` temporaries): the same samples and
 tests, summed in float64 instead of NumPy's float32 pairwise sums, so ``A`` and ``I``
@@ -38,7 +38,8 @@ from __future__ import annotations
 import numpy as np
 
 from hppf_ros.likelihood.footprint import Footprints
-from hppf_ros.likelihood.occlusion import HAVE_NUMBA, _compiled, covered, numba
+from hppf_ros.likelihood.jit import compile_loops, use_compiled
+from hppf_ros.likelihood.occlusion import covered
 from hppf_ros.model.shape import N_PARTS
 from hppf_ros.observe import box_sums, pixel_index, take
 
@@ -195,7 +196,7 @@ def _area_loops(c: int, corners: np.ndarray, depth: np.ndarray, box: np.ndarray,
         on_fg_out[p] = on_fg
 
 
-_area_kernel = numba.njit(cache=True, nogil=True)(_area_loops) if HAVE_NUMBA else None
+_area_kernel = compile_loops(_area_loops)
 
 
 def counts(fp: Footprints, foregrounds: list[np.ndarray], integrals: list[np.ndarray],
@@ -206,7 +207,7 @@ def counts(fp: Footprints, foregrounds: list[np.ndarray], integrals: list[np.nda
     ``foregrounds`` are the cameras' binary ``(H, W)`` uint8 masks, ``integrals`` their
     ``cv2.integral`` images. ``use_numba``: None = the compiled loop when numba is there.
     """
-    if _compiled(use_numba):
+    if use_compiled(use_numba, "global counts"):
         n_cam, n_part = fp.depth.shape[:2]
         F = np.empty((n_cam, n_part))
         A = np.empty((n_cam, n_part))

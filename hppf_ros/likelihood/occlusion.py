@@ -27,21 +27,12 @@ runs. ``HPPF_NO_NUMBA=1`` forces the NumPy path.
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
 from hppf_ros.likelihood.footprint import Footprints
+from hppf_ros.likelihood.jit import HAVE_NUMBA, compile_loops, use_compiled
 
-try:  # optional accelerator: the NumPy path gives the same answers
-    if os.environ.get("HPPF_NO_NUMBA"):
-        raise ImportError("HPPF_NO_NUMBA set")
-    import numba
-except ImportError:  # pragma: no cover - depends on the environment
-    numba = None
-
-#: Whether :func:`covered` runs the compiled kernel.
-HAVE_NUMBA = numba is not None
+__all__ = ["HAVE_NUMBA", "candidate_pairs", "covered", "covered_points_last"]
 
 
 def candidate_pairs(fp: Footprints, parts: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -97,17 +88,7 @@ def _covered_loops(depth: np.ndarray, box: np.ndarray, lines: np.ndarray, parts:
                             out[c, p, k, n] = True
 
 
-_covered_kernel = (numba.njit(cache=True, nogil=True)(_covered_loops) if HAVE_NUMBA
-                   else None)
-
-
-def _compiled(use_numba: bool | None) -> bool:
-    if use_numba is None:
-        return HAVE_NUMBA
-    if use_numba and not HAVE_NUMBA:
-        raise RuntimeError("covered: use_numba=True but numba is not installed "
-                           "(or HPPF_NO_NUMBA is set)")
-    return bool(use_numba)
+_covered_kernel = compile_loops(_covered_loops)
 
 
 def covered_points_last(fp: Footprints, parts: np.ndarray, u: np.ndarray, v: np.ndarray,
@@ -118,7 +99,7 @@ def covered_points_last(fp: Footprints, parts: np.ndarray, u: np.ndarray, v: np.
     as is, the NumPy path transposes to points-first.
     """
     parts = np.asarray(parts, dtype=np.intp)
-    if _compiled(use_numba):
+    if use_compiled(use_numba, "covered"):
         out = np.zeros(u.shape, dtype=bool)
         _covered_kernel(fp.depth, fp.box, fp.lines, parts, u, v, out)
         return out
@@ -136,7 +117,7 @@ def covered(fp: Footprints, parts: np.ndarray, u: np.ndarray, v: np.ndarray,
     points. ``use_numba``: None = the compiled kernel when numba is installed.
     """
     parts = np.asarray(parts, dtype=np.intp)
-    if _compiled(use_numba):
+    if use_compiled(use_numba, "covered"):
         out = np.zeros(u.shape, dtype=bool)
         _covered_kernel(fp.depth, fp.box, fp.lines, parts, np.moveaxis(u, 0, -1),
                         np.moveaxis(v, 0, -1), np.moveaxis(out, 0, -1))

@@ -1,0 +1,38 @@
+"""Optional numba compilation of the likelihood's innermost loops.
+
+numba is not a requirement: every compiled loop has a NumPy path that gives the same
+answers (the tests compare both), so the tracker runs without it, only slower. With
+numba installed the loops are compiled on first use and cached on disk next to the
+module (``cache=True``); ``HPPF_NO_NUMBA=1`` in the environment forces the NumPy paths.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from typing import Any
+
+try:
+    if os.environ.get("HPPF_NO_NUMBA"):
+        raise ImportError("HPPF_NO_NUMBA is set")
+    import numba
+except ImportError:  # pragma: no cover - depends on the environment
+    numba = None
+
+#: Whether the compiled loops are available.
+HAVE_NUMBA = numba is not None
+
+
+def compile_loops(func: Callable[..., Any]) -> Callable[..., Any] | None:
+    """``func`` compiled by numba (no Python objects, GIL released), None without numba."""
+    return numba.njit(cache=True, nogil=True)(func) if HAVE_NUMBA else None
+
+
+def use_compiled(use_numba: bool | None, where: str) -> bool:
+    """Resolve a ``use_numba`` argument: None = whatever is available; True needs numba."""
+    if use_numba is None:
+        return HAVE_NUMBA
+    if use_numba and not HAVE_NUMBA:
+        raise RuntimeError(f"{where}: use_numba=True but numba is not installed "
+                           "(or HPPF_NO_NUMBA is set)")
+    return bool(use_numba)
