@@ -1,4 +1,4 @@
-"""The compiled occlusion kernel against the NumPy path: the same booleans, both layouts."""
+"""The compiled (numba) loops against their NumPy paths: occlusion, global counts, colour."""
 
 import cv2
 import numpy as np
@@ -8,6 +8,7 @@ from likelihood_scene import SHAPE, ring_cameras, true_pose
 from hppf_ros.likelihood import alignment
 from hppf_ros.likelihood.footprint import footprints
 from hppf_ros.likelihood.occlusion import HAVE_NUMBA, covered, covered_points_last
+from hppf_ros.likelihood.parts import colour_match
 from hppf_ros.model.kinematics import forward_kinematics
 from hppf_ros.model.shape import N_PARTS
 
@@ -80,3 +81,21 @@ def test_global_counts_numba_and_numpy_agree(dtype):
     ok = ~np.isnan(area)
     assert ok.sum() == area.size - len(cams)
     assert (area[ok] > 100).all() and (on_fg[ok] < area[ok]).all()
+
+
+@pytest.mark.parametrize("n_pts", [5, 24, 37, 130])
+def test_colour_match_numba_is_bit_identical(n_pts):
+    """Rows with no counted point, NO_LABEL points, short rows (plain sum), long rows."""
+    if not HAVE_NUMBA:
+        pytest.skip("numba is not installed: only the NumPy path exists here")
+    rng = np.random.default_rng(n_pts)
+    n_bins = 128
+    labels = rng.integers(-1, 12, (4, 50, 3, n_pts)).astype(np.int16)  # few bins: repeats
+    counted = rng.random(labels.shape) < 0.8
+    counted[0, 0] = False
+    reference = rng.random((4, 1, 3, n_bins)) ** 4
+    reference /= reference.sum(-1, keepdims=True)
+    fast = colour_match(labels, counted, reference, n_bins, use_numba=True)
+    slow = colour_match(labels, counted, reference, n_bins, use_numba=False)
+    np.testing.assert_array_equal(fast, slow)
+    assert (fast[0, 0] == 0).all() and 0.05 < fast[1:].mean() < 0.95
