@@ -61,8 +61,9 @@ def test_hppf_tracks_the_synthetic_walk_within_the_accuracy_floor(sequence):
     print(f"\nHPPF 200 particles, {len(tracked)} frames: mean {tracked.mean():.1f} mm, "
           f"max {tracked.max():.1f} mm, {1e3 * seconds / len(errors):.0f} ms/frame; "
           f"stages {estimates[-1].timings_ms}")
-    assert tracked.mean() <= 60.0
-    assert tracked.max() <= 150.0
+    # measured seed 0: 38.0 mm mean, 54.5 max (seeds 0-4: 38-45 mean, 54-81 max)
+    assert tracked.mean() <= 50.0
+    assert tracked.max() <= 120.0
     assert not any(e.lost for e in estimates)
     last = estimates[-1]
     # the filter's budget (10 parts + the level-1 thighs) + the estimate's own 10 + 1
