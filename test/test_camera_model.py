@@ -191,3 +191,36 @@ def test_camera_validates_its_parameters():
     cam = Camera(**fields)
     with pytest.raises(ValueError):
         cam.R[0, 0] = 2.0  # read-only: a frozen camera cannot be changed behind the caches
+
+
+def _ring(distorted: bool, skew: float) -> list[Camera]:
+    dist = np.array([-0.25, 0.12, 1e-3, -2e-3, 0.01]) if distorted else None
+    cams = []
+    for i, ang in enumerate(np.linspace(0, 2 * np.pi, 4, endpoint=False)):
+        centre = [4 * math.cos(ang), 4 * math.sin(ang), 1.6 + 0.1 * i]
+        cams.append(Camera.look_at(f"C{i}", centre, [0, 0, 1], 656, 490, 760 + 10 * i,
+                                   765 - 5 * i, 320 + i, 245 - i, skew=skew * (i + 1),
+                                   dist=None if dist is None else dist * (1 + 0.1 * i)))
+    return cams
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize(("distorted", "skew"), [(True, 0.0), (False, 0.0), (True, 1e-3)])
+def test_project_all_equals_per_camera_projections_bit_for_bit(dtype, distorted, skew):
+    from hppf_ros.camera.model import project_all
+
+    cams = _ring(distorted, skew)
+    rng = np.random.default_rng(2)
+    pts = (rng.normal(0, 0.6, (30, 7, 3)) + [0, 0, 1]).astype(dtype)
+    pts[0, 0] = cams[0].centre          # on camera 0's centre: invalid there
+    pts[0, 1] = np.nan
+    uv, valid = project_all(cams, pts)
+    assert uv.shape == (4, 30, 7, 2) and valid.shape == (4, 30, 7) and uv.dtype == dtype
+    for c, cam in enumerate(cams):
+        want_uv, want_valid = cam.project(pts)
+        np.testing.assert_array_equal(valid[c], want_valid)
+        np.testing.assert_array_equal(uv[c], want_uv)     # NaN where invalid, like project
+    assert not valid[0, 0, 0] and not valid[:, 0, 1].any() and valid.mean() > 0.9
+    mixed = [_ring(True, 0.0)[0], _ring(False, 0.0)[1]]  # one distorts, one not: per camera
+    uv_m, _ = project_all(mixed, pts)
+    np.testing.assert_array_equal(uv_m[1], mixed[1].project(pts)[0])

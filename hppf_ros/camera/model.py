@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -25,6 +26,7 @@ __all__ = [
     "MIN_DEPTH_M",
     "Camera",
     "orthonormalise_rotation",
+    "project_all",
     "rotation_matrix",
     "rotation_vector",
 ]
@@ -106,6 +108,38 @@ def _as_float_points(points: object, last: int, where: str) -> np.ndarray:
     if p.ndim == 0 or p.shape[-1] != last:
         raise ValueError(f"{where}: expected an array of shape (..., {last}), got {p.shape}")
     return p
+
+
+def _distort(a: np.ndarray, b: np.ndarray, k: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """plumb_bob distortion of normalised (a, b) in place; ``k`` = (k1, k2, p1, p2, k3).
+
+    The coefficients are Python floats (one camera) or ``(C, 1)`` arrays of the points'
+    dtype (:func:`project_all`): the same float32 (or float64) operations either way.
+    """
+    k1, k2, p1, p2, k3 = k
+    a2 = a * a
+    b2 = b * b
+    ab = a * b
+    r2 = a2 + b2
+    radial = r2 * k3
+    radial += k2
+    radial *= r2
+    radial += k1
+    radial *= r2
+    radial += 1.0
+    # dx = 2 p1 a b + p2 (r2 + 2 a^2); dy = p1 (r2 + 2 b^2) + 2 p2 a b
+    a2 *= 2.0
+    a2 += r2
+    b2 *= 2.0
+    b2 += r2
+    ab *= 2.0
+    a *= radial
+    a += ab * p1
+    a += a2 * p2
+    b *= radial
+    b += b2 * p1
+    b += ab * p2
+    return a, b
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -295,30 +329,7 @@ class Camera:
         """Normalised (a, b) -> distorted normalised (xd, yd), overwriting a and b in place."""
         if not self._distorted:
             return a, b
-        k1, k2, p1, p2, k3 = self._k
-        a2 = a * a
-        b2 = b * b
-        ab = a * b
-        r2 = a2 + b2
-        radial = r2 * k3
-        radial += k2
-        radial *= r2
-        radial += k1
-        radial *= r2
-        radial += 1.0
-        # dx = 2 p1 a b + p2 (r2 + 2 a^2); dy = p1 (r2 + 2 b^2) + 2 p2 a b
-        a2 *= 2.0
-        a2 += r2
-        b2 *= 2.0
-        b2 += r2
-        ab *= 2.0
-        a *= radial
-        a += ab * p1
-        a += a2 * p2
-        b *= radial
-        b += b2 * p1
-        b += ab * p2
-        return a, b
+        return _distort(a, b, self._k)
 
     def undistort_pixels(self, uv: np.ndarray) -> np.ndarray:
         """Pixels ``(..., 2)`` to undistorted normalised coordinates ``(..., 2)`` (x/z, y/z).
@@ -377,3 +388,49 @@ class Camera:
 
     def __hash__(self) -> int:
         return hash((self.name, self.width, self.height, self.fx, self.fy, self.cx, self.cy))
+
+
+def project_all(cameras: Sequence[Camera], points_m: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The same points in every camera: ``(uv (C, ..., 2), valid (C, ...))``.
+
+    Equal, bit for bit, to stacking ``camera.project(points_m)`` over ``cameras``, but
+    each step runs once on ``(C, M)`` arrays instead of once per camera: the likelihood
+    projects a few thousand points per camera many times a frame, where the per-call
+    overhead of NumPy's ~30 operations is most of the cost. Cameras that differ in whether
+    they distort or have skew are projected one by one.
+    """
+    cams = list(cameras)
+    if not cams:
+        raise ValueError("project_all: no cameras")
+    p = _as_float_points(points_m, 3, "project_all")
+    if len(cams) == 1 or len({(c.distorted, c.skew != 0.0) for c in cams}) > 1:
+        proj = [c.project(p) for c in cams]
+        return np.stack([q[0] for q in proj]), np.stack([q[1] for q in proj])
+    dt = p.dtype.type
+    lead = p.shape[:-1]
+
+    def per_cam(values: list[float]) -> np.ndarray:
+        return np.array(values, dtype=dt).reshape(-1, 1)
+
+    rot = np.stack([c._RT[dt].T for c in cams])              # (C, 3, 3), rows of R
+    xc = rot @ p.reshape(-1, 3).T                             # (C, 3, M)
+    xc += np.stack([c._tt[dt] for c in cams])[:, :, None]
+    x, y, z = xc[:, 0], xc[:, 1], xc[:, 2]
+    valid = z > MIN_DEPTH_M
+    z = np.where(valid, z, dt(np.nan))
+    x /= z
+    y /= z
+    if cams[0].distorted:
+        x, y = _distort(x, y, tuple(per_cam([c._k[i] for c in cams]) for i in range(5)))
+    if cams[0].skew != 0.0:
+        u = y * per_cam([c.skew for c in cams])
+        u += x
+    else:
+        u = x
+    u *= per_cam([c.fx for c in cams])
+    u += per_cam([c.cx for c in cams])
+    y *= per_cam([c.fy for c in cams])
+    y += per_cam([c.cy for c in cams])
+    uv = np.stack([u, y], axis=-1)
+    return uv.reshape((len(cams),) + lead + (2,)), valid.reshape((len(cams),) + lead)

@@ -25,6 +25,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from hppf_ros.camera import Camera
+from hppf_ros.camera.model import project_all
 from hppf_ros.config import LikelihoodConfig, ModelConfig
 from hppf_ros.likelihood import alignment
 from hppf_ros.likelihood.footprint import Footprints, footprints
@@ -365,10 +366,10 @@ class BodyLikelihood:
             nrm += r1 * normals[:, 1]
             nrm += r2 * normals[:, 2]
             ring.append(nrm)
-        proj = [cam.project(world) for cam in self.cameras]
+        uv, valid = project_all(self.cameras, world)
         return _Points(
-            uv=np.stack([q[0] for q in proj]),
-            valid=np.stack([q[1] for q in proj]),
+            uv=uv,
+            valid=valid,
             ring=tuple(ring[0::2]),
             ring_normals=tuple(ring[1::2]),
         )

@@ -35,7 +35,7 @@ import cv2
 import numpy as np
 
 from hppf_ros.camera import Camera
-from hppf_ros.camera.model import MIN_DEPTH_M
+from hppf_ros.camera.model import MIN_DEPTH_M, project_all
 from hppf_ros.model.kinematics import BodyPose
 from hppf_ros.model.shape import N_PARTS, BodyShape
 
@@ -152,7 +152,7 @@ def footprints(pose: BodyPose, shape: BodyShape, cameras: Sequence[Camera]) -> F
         hw.append(np.sqrt((rx * xw) ** 2 + (ry * yw) ** 2))    # metres
         cap.append(np.sqrt((rx * xe) ** 2 + (ry * ye) ** 2))
     ends = np.stack([org, org + shape.lengths.astype(dt)[:, None] * rot[..., :, 2]], axis=2)
-    uv = np.stack([cam.project(ends)[0] for cam in cameras]).reshape(len(cameras), n, 2, 2)
+    uv = project_all(cameras, ends)[0].reshape(len(cameras), n, 2, 2)
     # image offsets of the rim points: the pinhole Jacobian at each end applied to the 3D
     # offsets (first order; lens distortion changes them by well under 1 %)
     w_c = tuple(_dot(row[r], across) for r in range(3))
