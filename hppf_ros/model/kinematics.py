@@ -41,25 +41,36 @@ from hppf_ros.model.shape import N_PARTS, PART_INDEX, BodyShape
 _FLIP = np.diag([1.0, -1.0, -1.0])
 
 
+def _rotation(a: np.ndarray, axis: int) -> np.ndarray:
+    """Rotations by angles ``a`` about coordinate ``axis``: ``(..., 3, 3)``, dtype of ``a``.
+
+    Filled in place (a zeroed array and five assignments): the forward kinematics builds
+    about twenty of these per call, and stacking nine arrays each cost twice as much.
+    """
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros(np.shape(c) + (3, 3), dtype=np.result_type(c))
+    i, j = ((1, 2), (2, 0), (0, 1))[axis]   # the plane the rotation turns, right-handed
+    out[..., axis, axis] = 1
+    out[..., i, i] = c
+    out[..., j, j] = c
+    out[..., i, j] = -s
+    out[..., j, i] = s
+    return out
+
+
 def rot_x(a: np.ndarray) -> np.ndarray:
     """Rotations about x by angles ``a`` (any shape): ``(..., 3, 3)``, dtype of ``a``."""
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.stack([o, z, z, z, c, -s, z, s, c], axis=-1).reshape(c.shape + (3, 3))
+    return _rotation(a, 0)
 
 
 def rot_y(a: np.ndarray) -> np.ndarray:
     """Rotations about y (``Ry(a) z = (sin a, 0, cos a)``): ``(..., 3, 3)``."""
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.stack([c, z, s, z, o, z, -s, z, c], axis=-1).reshape(c.shape + (3, 3))
+    return _rotation(a, 1)
 
 
 def rot_z(a: np.ndarray) -> np.ndarray:
     """Rotations about z (``Rz(a) x = (cos a, sin a, 0)``): ``(..., 3, 3)``."""
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(c), np.zeros_like(c)
-    return np.stack([c, -s, z, s, c, z, z, z, o], axis=-1).reshape(c.shape + (3, 3))
+    return _rotation(a, 2)
 
 
 @dataclasses.dataclass(frozen=True)
