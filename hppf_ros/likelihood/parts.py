@@ -1,3 +1,17 @@
+# Copyright 2026 hppf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Per-part cue terms: silhouette, edge and colour matches with their relevances.
 
 For one part seen by one camera (hppf.md section 5, the paper's section 4.1), each cue
@@ -50,7 +64,8 @@ assert sorted(np.concatenate(list(PARTITION_PARTS.values()))) == list(range(N_PA
 
 def part_ids(parts: object) -> np.ndarray:
     """Part indices ``(K,)`` from names or indices, checked (clear error for unknown ones)."""
-    items = [parts] if isinstance(parts, str | int | np.integer) else list(parts)  # type: ignore[call-overload]
+    single = isinstance(parts, str | int | np.integer)
+    items = [parts] if single else list(parts)  # type: ignore[call-overload]
     out = []
     for item in items:
         if isinstance(item, str):
