@@ -27,6 +27,7 @@ import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, TransformStamped
+from rclpy.duration import Duration
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_testing import (
     Probe,
@@ -136,6 +137,10 @@ def test_bad_input_is_skipped_counted_and_tracking_recovers(frame_sets, tmp_path
         ext = probe.publisher(TransformStamped, "/C2/extrinsics", qos.LATCHED_QOS)
         ext.publish(fill_message(TransformStamped(), transform_fields(
             fs0.view("C2").camera, 0, "world", "C2_optical_frame")))
+        # the next frame set must find the extrinsics there: wait until the node has them
+        assert probe.wait_for(lambda m: ext.get_subscription_count() > 0, 30), node.output()
+        assert ext.wait_for_all_acked(Duration(seconds=10)), node.output()
+        time.sleep(0.2)  # acknowledged by DDS; give the node's callback a moment to run
         ok_stamps = []
         k = 2
         feeder.send(k)
