@@ -219,6 +219,15 @@ def accuracy_markdown(result: Mapping[str, Any]) -> str:
 # ------------------------------------------------------------------ plots
 
 
+def _save(plt: Any, fig: Any, path: str | Path) -> Path:
+    """Lay out, write and close a figure; the path written."""
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
 def plot_error_over_time(series: Mapping[str, Sequence[float | None]], path: str | Path,
                          title: str, fps: float = 20.0) -> Path:
     """Line plot of per-frame errors (mm), one line per named series (e.g. joint groups)."""
@@ -233,11 +242,7 @@ def plot_error_over_time(series: Mapping[str, Sequence[float | None]], path: str
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def plot_error_vs_particles(cells: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
@@ -258,11 +263,7 @@ def plot_error_vs_particles(cells: Sequence[Mapping[str, Any]], path: str | Path
     ax.set_title("Error against particles")
     ax.grid(alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def plot_camera_bars(cells: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
@@ -280,11 +281,7 @@ def plot_camera_bars(cells: Sequence[Mapping[str, Any]], path: str | Path) -> Pa
     ax.set_title("Error per camera set")
     ax.grid(alpha=0.3, axis="y")
     ax.legend()
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def plot_skeletons_3d(gt_m: np.ndarray, est_m: np.ndarray, path: str | Path,
@@ -310,11 +307,7 @@ def plot_skeletons_3d(gt_m: np.ndarray, est_m: np.ndarray, path: str | Path,
     ax.set_zlabel("z (m)")
     ax.set_title(title)
     ax.legend()
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def save_image(rgb: np.ndarray, path: str | Path) -> Path:

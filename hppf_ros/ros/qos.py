@@ -42,36 +42,30 @@ from rclpy.qos import (
 
 #: Images and camera_info (best effort, keep last 5).
 SENSOR_QOS: QoSProfile = qos_profile_sensor_data
+
+
+def reliable(depth: int, latched: bool) -> QoSProfile:
+    """Reliable keep-last ``depth``, transient-local when ``latched`` (else volatile)."""
+    durability = DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+
+
 #: ``<cam>/extrinsics``, ``~/initial_pose`` and other latched topics.
-LATCHED_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=1,
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+LATCHED_QOS = reliable(1, latched=True)
 #: ``/tf_static`` as tf2's listener subscribes it (transient-local, depth 100).
-TF_STATIC_LISTENER_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=100,
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+TF_STATIC_LISTENER_QOS = reliable(100, latched=True)
 #: ``<cam>/background``: room for every latched frame a bag carries (hppf bags carry 10).
-BACKGROUND_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=100,
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
+BACKGROUND_QOS = reliable(100, latched=True)
 #: Every tracker output stream.
-OUTPUT_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=10,
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-)
+OUTPUT_QOS = reliable(10, latched=False)
 #: ``/clock`` as rclcpp's ClockQoS (best effort, depth 1).
 CLOCK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1,
     reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE,
 )
 #: rosbag2's fallback for a topic whose recorded publishers disagree (or recorded none).
-REPLAY_DEFAULT_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=10,
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-)
+REPLAY_DEFAULT_QOS = reliable(10, latched=False)
 
 _RELIABILITY = {
     "reliable": ReliabilityPolicy.RELIABLE,
