@@ -262,9 +262,13 @@ def _find(cells: Sequence[dict[str, Any]], **match: Any) -> dict[str, Any] | Non
 
 
 def goals(cells: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The three goals, reached or not, with the gap (from the 200-budget walking cells)."""
+    """The three goals, reached or not, with the gap (from the 200-budget walking cells).
+
+    Only the default motion model (C = 80, D = 3) counts: the motion-model table's other
+    cells share sequence, cameras and budget and would otherwise be picked first.
+    """
     where = dict(sequence="walking", camera_set=" ".join(ALL_CAMERAS),
-                 budget_particles=DEFAULT_P)
+                 budget_particles=DEFAULT_P, clusters=DEFAULT_C, length=DEFAULT_D)
     hppf = _find(cells, algorithm="hppf", **where)
     apf = _find(cells, algorithm="apf", **where)
     out = []
