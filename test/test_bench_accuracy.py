@@ -112,14 +112,16 @@ def test_equal_budgets():
 
 def test_goals_from_cells():
     base = dict(sequence="walking", camera_set="C1 C2 C3 C4", budget_particles=200,
-                max_frame_mm=80.0)
-    cells = [dict(base, algorithm="hppf", abs_mean=28.0, frames_over_100mm=0),
+                max_frame_mm=80.0, clusters=80, length=3)
+    # a motion-model-table cell (C = 20) listed first must not be taken for the goal
+    cells = [dict(base, algorithm="hppf", abs_mean=90.0, frames_over_100mm=5, clusters=20),
+             dict(base, algorithm="hppf", abs_mean=28.0, frames_over_100mm=0),
              dict(base, algorithm="apf", abs_mean=40.0, frames_over_100mm=2)]
     g = {x["goal"].split(",")[0]: x for x in accuracy.goals(cells)}
     assert g["mean 3D error"]["met"] and g["no frame lost (none above 100 mm)"]["met"]
     apf = g["HPPF below the APF at the same budget (walking"]
     assert apf["met"] and "+30.0%" in apf["reached"]
-    cells[0]["abs_mean"] = 35.0
+    cells[1]["abs_mean"] = 35.0
     g = {x["goal"].split(",")[0]: x for x in accuracy.goals(cells)}
     assert not g["mean 3D error"]["met"] and g["mean 3D error"]["gap"] == "5.0 mm"
 
