@@ -112,7 +112,9 @@ def test_clock_topics_and_start_offset(bag, stamps, tmp_path):
     probe.subscribe(Image, "/C1/image_raw")
     probe.subscribe(Image, "/C2/image_raw")
     time.sleep(1.0)
-    player = Process(player_command(str(bag), "--clock", "50", "--rate", "0.5", "--delay", "1",
+    # --delay gives DDS discovery time before the first (volatile) image goes out: with 1 s
+    # a loaded machine once matched the probe too late and every image was lost
+    player = Process(player_command(str(bag), "--clock", "50", "--rate", "0.5", "--delay", "3",
                                     "--start-offset", "0.1", "--topics", "/C1/image_raw",
                                     "--linger", "0.5"), tmp_path / "player.log")
     try:
