@@ -130,14 +130,15 @@ class HPPF(ParticleFilter):
         self.last_log_weights: dict[str, np.ndarray] = {}
 
     def weigh_partition(self, particles: np.ndarray, partition: str,
-                        extra_columns: np.ndarray, count: Evaluations) -> tuple[np.ndarray,
-                                                                               np.ndarray]:
+                        extra_columns: np.ndarray, count: Evaluations,
+                        log_lik: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``(log weight, log lambda_x)`` of one partition: prior(columns) x evidence.
 
         The evidence is lambda_x, times at level 1 the ``filter.level1_parts`` and (with
         ``filter.level1_global``) G; the second value is lambda_x alone, what the
         partition carries to the global evaluation (the extra parts are weighed again at
-        their own levels).
+        their own levels). ``log_lik``: lambda_x of ``particles`` if already evaluated
+        (and counted) with the level's other partitions (:meth:`level_partitions`).
         """
         extra_parts = list(self.config.level1_parts) if partition == _LEVEL1 else []
         if extra_parts:
@@ -146,8 +147,9 @@ class HPPF(ParticleFilter):
             count.part += particles.shape[0] * per_part.shape[1]
             log_lik, evidence = per_part[:, 0], per_part.sum(axis=1)
         else:
-            log_lik = np.asarray(self.likelihood.log_partition(particles, partition), float)
-            count.part += particles.shape[0] * PARTS_IN_PARTITION[partition]
+            if log_lik is None:
+                log_lik = np.asarray(self.likelihood.log_partition(particles, partition), float)
+                count.part += particles.shape[0] * PARTS_IN_PARTITION[partition]
             evidence = log_lik
         if partition == _LEVEL1 and self.config.level1_global:
             evidence = evidence + np.asarray(self.likelihood.log_global(particles), float)
@@ -156,6 +158,25 @@ class HPPF(ParticleFilter):
         if extra_columns.size:
             log_pr = log_pr + log_prior(particles, extra_columns)
         return log_pr + evidence, log_lik
+
+    def level_partitions(self, particles: np.ndarray, partitions: tuple[str, ...],
+                         count: Evaluations) -> dict[str, np.ndarray]:
+        """``log lambda_x (P,)`` of several partitions weighed on the same particles.
+
+        One batched call for all their parts instead of one per partition (the same
+        numbers: a part's likelihood does not depend on which others are asked for; the
+        call's fixed cost is paid once, measured 1-2 ms per frame at 200 particles).
+        """
+        ids = [PART_NAMES.index(p) for x in partitions
+               for p, part_of in zip(PART_NAMES, PART_PARTITION, strict=True) if part_of == x]
+        per_part = np.asarray(self.likelihood.log_parts(particles, np.array(ids)), float)
+        count.part += per_part.size
+        out, start = {}, 0
+        for x in partitions:
+            n = PARTS_IN_PARTITION[x]
+            out[x] = per_part[:, start:start + n].sum(axis=1)
+            start += n
+        return out
 
     def run_level(self, particles: np.ndarray, level: int, history: np.ndarray | None,
                   rng: np.random.Generator, carried: np.ndarray, count: Evaluations,
@@ -180,12 +201,13 @@ class HPPF(ParticleFilter):
         by_level = self.config.nudge_by == "level" and extra.size > 0
         plan = []
         with timer("likelihood"):
+            known = self.level_partitions(nudged, parts, count) if by_level else {}
             for i, x in enumerate(parts):
                 last = i == len(parts) - 1
                 src = nudged if last or by_level else moved
                 extra_cols = extra if last and not by_level else np.empty(0, dtype=np.intp)
                 plan.append((x, src, extra_cols,
-                             *self.weigh_partition(src, x, extra_cols, count)))
+                             *self.weigh_partition(src, x, extra_cols, count, known.get(x))))
         if by_level:
             with timer("resampling"):
                 log_w = sum(entry[3] for entry in plan) + log_prior(nudged, extra)
