@@ -69,6 +69,21 @@ hppf_tracker:
       apf_diffusion_decay: 0.5
       lost_confidence: 0.1
       lost_frames: 5
+      refine_columns:
+      - root_x
+      - root_y
+      - root_z
+      - body_yaw
+      - left_hip_flexion
+      - left_knee_flexion
+      - right_hip_flexion
+      - right_knee_flexion
+      refine_rounds: 2
+      refine_steps: 3
+      refine_position_m: 0.04
+      refine_angle_rad: 0.14
+      refine_shrink: 0.6
+      refine_feedback: 0.5
     likelihood:
       sharpness: 0.1
       silhouette: true

@@ -134,7 +134,12 @@ class FilterConfig:
     annealing layers, each layer's exponent chosen by bisection in ``[0, apf_beta_max]`` so
     that the effective sample size is ``apf_survival_target`` of the particles, diffusion
     multiplied by ``apf_diffusion_decay`` per layer. Track loss: confidence below
-    ``lost_confidence`` for ``lost_frames`` consecutive frames.
+    ``lost_confidence`` for ``lost_frames`` consecutive frames. Refinement of the reported
+    estimate (``hppf_ros.filters.refine``): ``refine_rounds`` rounds of a coordinate search
+    over the parameters ``refine_columns`` (empty = off), ``refine_steps`` candidates each
+    over +-``refine_position_m`` (m) or +-``refine_angle_rad`` (rad), the spans shrinking by
+    ``refine_shrink`` per round, scored by the whole-body likelihood; the particles'
+    refined columns then move by ``refine_feedback`` times the change.
     """
 
     survival: float = 0.8
@@ -153,6 +158,15 @@ class FilterConfig:
     apf_diffusion_decay: float = 0.5
     lost_confidence: float = 0.1
     lost_frames: int = 5
+    refine_columns: list[str] = dataclasses.field(default_factory=lambda: [
+        "root_x", "root_y", "root_z", "body_yaw", "left_hip_flexion", "left_knee_flexion",
+        "right_hip_flexion", "right_knee_flexion"])
+    refine_rounds: int = 2
+    refine_steps: int = 3
+    refine_position_m: float = 0.04
+    refine_angle_rad: float = 0.14
+    refine_shrink: float = 0.6
+    refine_feedback: float = 0.5
 
 
 @dataclasses.dataclass

@@ -59,6 +59,7 @@ from hppf_ros.config import TrackerConfig
 from hppf_ros.estimate import Estimate
 from hppf_ros.filters import make_filter
 from hppf_ros.filters.base import ALL_PARTS, FILTER_STAGES, ParticleFilter
+from hppf_ros.filters.refine import Refined
 from hppf_ros.frame import FrameSet
 from hppf_ros.joints import BONES, N_JOINTS
 from hppf_ros.likelihood import BodyLikelihood
@@ -198,21 +199,29 @@ class Tracker:
         observation_ms = (time.perf_counter() - start) * 1e3
         history = np.stack(self.history)
         result = self.filter.step(history, self.rng)
-        self.history.append(result.params)
+        self.history.append(result.params if result.filtered is None else result.filtered)
         del self.history[:-HISTORY_LENGTH]
         timings = dict(result.timings_ms)
         timings["observation"] = observation_ms
+        known = result.refined
+        if known is not None and known.log_parts is None:
+            known = None
         return self._report(frame_set, result.params, timings, start,
-                            result.evaluations.as_dict())
+                            result.evaluations.as_dict(), known)
 
     def _report(self, frame_set: FrameSet, params: np.ndarray, timings: dict[str, float],
-                start: float, evaluations: dict[str, int]) -> Estimate:
+                start: float, evaluations: dict[str, int], known: Refined | None = None
+                ) -> Estimate:
+        """The estimate of ``params``; ``known`` carries its likelihood terms if evaluated."""
         est_start = time.perf_counter()
         single = params[None].astype(float)
-        log_parts = np.asarray(self.likelihood.log_parts(single, ALL_PARTS), dtype=float)[0]
-        log_glob = float(np.asarray(self.likelihood.log_global(single), dtype=float)[0])
-        evaluations = {"part": evaluations["part"] + len(ALL_PARTS),
-                       "body": evaluations["body"] + 1}
+        if known is not None:
+            log_parts, log_glob = np.asarray(known.log_parts, float), float(known.log_global)
+        else:
+            log_parts = np.asarray(self.likelihood.log_parts(single, ALL_PARTS), dtype=float)[0]
+            log_glob = float(np.asarray(self.likelihood.log_global(single), dtype=float)[0])
+            evaluations = {"part": evaluations["part"] + len(ALL_PARTS),
+                           "body": evaluations["body"] + 1}
         parts = np.exp(log_parts)
         joints = joint_positions(single, self.shape)[0]
         confidence = (float(np.exp(log_glob / len(self.camera_names)))

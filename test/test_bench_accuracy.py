@@ -27,7 +27,9 @@ import pytest
 
 from hppf_ros.bench import accuracy
 from hppf_ros.cli import main
+from hppf_ros.config import FilterConfig
 from hppf_ros.filters import evaluations_per_frame
+from hppf_ros.filters.refine import refine_evaluations
 
 #: The quick run's HPPF mean 3D error (4 cameras, 200 particles, 10 frames) must stay
 #: below this. Measured 47.1 mm when this bound was set (tracker of commit 58baffe; the
@@ -59,8 +61,10 @@ def test_quick_regression_bound(quick):
                and r["camera_set"] == "C1 C2 C3 C4")
     assert len(run["per_frame_3d_mm"]) == accuracy.QUICK_FRAMES
     assert set(run["per_frame_group_3d_mm"]) == {"torso", "arms", "legs"}
-    # the filter's per-frame spend (the budget module's count) + the tracker's 10 parts
-    assert run["evaluations_per_frame"]["part"] == evaluations_per_frame("hppf", 200).part + 10
+    # the filter's per-frame spend (the budget module's count) + the refinement's, whose
+    # scores also give the tracker's confidences
+    spend = evaluations_per_frame("hppf", 200) + refine_evaluations(FilterConfig())
+    assert run["evaluations_per_frame"]["part"] == spend.part == 2740
     json.dumps(result)
 
 

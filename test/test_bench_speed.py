@@ -27,10 +27,11 @@ import pytest
 from hppf_ros.bench import report, speed
 from hppf_ros.bench.run import open_sequence, track, tracking_frames
 from hppf_ros.cli import main
-from hppf_ros.config import TrackerConfig
+from hppf_ros.config import FilterConfig, TrackerConfig
 from hppf_ros.data.synth.cache import default_sequence
 from hppf_ros.estimate import TIMING_STAGES
 from hppf_ros.filters import evaluations_per_frame
+from hppf_ros.filters.refine import refine_evaluations
 
 
 @pytest.fixture(scope="module")
@@ -56,8 +57,8 @@ def test_speed_json_shape(tiny_result):
     parts = sum(row["stages_ms"][s]["mean"] for s in TIMING_STAGES if s != "total")
     assert parts <= row["stages_ms"]["total"]["mean"] * 1.01
     # the filter's spend at 12 particles (the budget module) + the tracker's own 10 + 1
-    spend = evaluations_per_frame("hppf", 12)
-    assert row["evaluations_per_frame"] == {"part": spend.part + 10.0, "body": spend.body + 1.0}
+    spend = evaluations_per_frame("hppf", 12) + refine_evaluations(FilterConfig())
+    assert row["evaluations_per_frame"] == {"part": spend.part, "body": spend.body}
     assert row["evaluations_per_s"] > 0 and row["peak_rss_mb"] > 50
     base = r["baseline"]
     assert base["unbatched"] and (base["particles"], base["cameras"]) == (200, 4)

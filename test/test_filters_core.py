@@ -33,6 +33,7 @@ from hppf_ros.filters import (
     survival_rate,
 )
 from hppf_ros.filters.base import Evaluations, StageTimer
+from hppf_ros.filters.refine import refine_evaluations
 from hppf_ros.filters.resampling import survivors_mask
 from hppf_ros.model.kinematics import joint_positions
 from hppf_ros.model.params import LEVEL_PARTITIONS, PARAM_INDEX, PARTITION_INDEX, PARTITIONS
@@ -180,13 +181,16 @@ def test_evaluation_counts_match_the_budget_helpers():
                         MotionModel(None, MotionConfig()), SHAPE, 60)
         f.initialise(target)
         res = f.step(None, np.random.default_rng(0))
-        expected = evaluations_per_frame(name, 60, layers)
+        expected = evaluations_per_frame(name, 60, layers) + refine_evaluations(f.config)
         assert res.evaluations == expected, name
         assert lik.calls["parts"] == expected.part and lik.calls["global"] == expected.body
         f.step(None, np.random.default_rng(1))
         assert f.total.part == 2 * expected.part
     # 10 parts + the 2 default level-1 parts (the thighs) weighed a second time
     assert evaluations_per_frame("hppf", 200) == Evaluations(part=2400, body=200)
+    # default refinement: 2 rounds x (1 + 8 columns x 2 offsets) = 34 poses, every filter
+    assert refine_evaluations(FilterConfig()) == Evaluations(part=340, body=34)
+    assert refine_evaluations(FilterConfig(refine_columns=[])) == Evaluations()
     assert evaluations_per_frame("hppf", 200, level1_parts=0).part == 2000
     assert evaluations_per_frame("apf", 200, level1_parts=3).part == 10000
     assert particles_for_budget("apf", evaluations_per_frame("hppf", 200), layers=5) == 40

@@ -75,13 +75,14 @@ def test_hppf_tracks_the_synthetic_walk_within_the_accuracy_floor(sequence):
     print(f"\nHPPF 200 particles, {len(tracked)} frames: mean {tracked.mean():.1f} mm, "
           f"max {tracked.max():.1f} mm, {1e3 * seconds / len(errors):.0f} ms/frame; "
           f"stages {estimates[-1].timings_ms}")
-    # measured seed 0: 38.0 mm mean, 54.5 max (seeds 0-4: 38-45 mean, 54-81 max)
+    # measured seed 0: 37.4 mm mean, 66.4 max (38.0 / 54.5 before the refinement)
     assert tracked.mean() <= 50.0
     assert tracked.max() <= 120.0
     assert not any(e.lost for e in estimates)
     last = estimates[-1]
-    # the filter's budget (10 parts + the level-1 thighs) + the estimate's own 10 + 1
-    assert last.evaluations == {"part": 2410, "body": 201}
+    # the filter's budget (10 parts + the level-1 thighs) + the refinement's 34 poses,
+    # whose scores also give the estimate's confidences
+    assert last.evaluations == {"part": 2740, "body": 234}
     assert set(last.timings_ms) == {"observation", "motion", "likelihood", "resampling",
                                     "estimate", "total"}
     assert last.part_confidence.shape == (10,) and 0 < last.confidence <= 1

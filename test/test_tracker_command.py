@@ -55,8 +55,8 @@ def test_track_writes_result_bag_and_summary(bag, tmp_path):
     assert frames[0]["error_3d_mm"] < 15               # the fitted initial pose
     assert all(f["error_3d_mm"] < 200 for f in frames)
     assert set(frames[1]["error_2d_px"]) == {"C1", "C2", "C3", "C4"}
-    # 30 particles x (10 parts + the level-1 thighs) + the estimate's 10 parts
-    assert frames[1]["evaluations"] == {"part": 370, "body": 31}
+    # 30 particles x (10 parts + the level-1 thighs) + the refinement's 34 poses x 10 parts
+    assert frames[1]["evaluations"] == {"part": 700, "body": 64}
     assert summary["mean_error_3d_mm"] == pytest.approx(
         np.mean([f["error_3d_mm"] for f in frames[1:]]))
     assert {"observation", "likelihood", "total"} <= set(summary["mean_timings_ms"])

@@ -39,14 +39,15 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager
 from typing import Protocol
 
 import numpy as np
 
 from hppf_ros.config import FilterConfig
+from hppf_ros.filters.refine import Refined, check_refine, refine, refine_columns, whole_body
 from hppf_ros.model.kinematics import joint_positions
-from hppf_ros.model.params import ANGLE_INDEX, N_PARAMS, check_params, index_of, log_prior
+from hppf_ros.model.params import ANGLE_INDEX, N_PARAMS, check_params, index_of
 from hppf_ros.model.shape import N_PARTS, BodyShape
 
 ALL_PARTS: np.ndarray = np.arange(N_PARTS)
@@ -98,20 +99,25 @@ class Evaluations:
 FILTER_STAGES: tuple[str, ...] = ("motion", "likelihood", "resampling", "estimate")
 
 
+@contextmanager
+def _timed(ms: dict[str, float], stage: str) -> Iterator[None]:
+    """Adds the block's wall time (ms) to ``ms[stage]``."""
+    start = time.perf_counter()
+    try:
+        yield
+    finally:
+        ms[stage] = ms.get(stage, 0.0) + (time.perf_counter() - start) * 1e3
+
+
 class StageTimer:
     """Accumulates wall time per stage, in milliseconds."""
 
     def __init__(self) -> None:
         self.ms: dict[str, float] = dict.fromkeys(FILTER_STAGES, 0.0)
 
-    @contextmanager
-    def __call__(self, stage: str) -> Iterator[None]:
+    def __call__(self, stage: str) -> AbstractContextManager[None]:
         """``with timer("motion"): ...`` adds the block's wall time to ``stage``."""
-        start = time.perf_counter()
-        try:
-            yield
-        finally:
-            self.ms[stage] = self.ms.get(stage, 0.0) + (time.perf_counter() - start) * 1e3
+        return _timed(self.ms, stage)
 
 
 @dataclasses.dataclass
@@ -121,7 +127,10 @@ class FilterResult:
     ``params (24,)`` the estimate; ``best (24,)`` the mode (best particle of the final
     weighting); ``n_close`` how many particles the estimate averaged; ``evaluations`` the
     likelihood evaluations of this step; ``timings_ms`` per :data:`FILTER_STAGES`;
-    ``diagnostics`` filter-specific numbers (e.g. the APF's betas).
+    ``diagnostics`` filter-specific numbers (e.g. the APF's betas); ``filtered (24,)`` the
+    filter's own estimate before :mod:`~hppf_ros.filters.refine` (what the motion model's
+    history is built from; equal to ``params`` without refinement); ``refined`` the
+    refinement's result with the likelihood terms of ``params`` when it evaluated them.
     """
 
     params: np.ndarray
@@ -130,6 +139,8 @@ class FilterResult:
     evaluations: Evaluations
     timings_ms: dict[str, float]
     diagnostics: dict[str, list[float]] = dataclasses.field(default_factory=dict)
+    filtered: np.ndarray | None = None
+    refined: Refined | None = None
 
 
 def weights_from_log(log_w: np.ndarray) -> np.ndarray:
@@ -231,6 +242,7 @@ class ParticleFilter:
                  shape: BodyShape, n_particles: int) -> None:
         if n_particles < 2:
             raise ValueError(f"particles: need at least 2, got {n_particles}")
+        check_refine(config)
         self.config = config
         self.likelihood = likelihood
         self.motion = motion
@@ -253,6 +265,13 @@ class ParticleFilter:
         self.particles = drift(self.particles, history, self.config.velocity_gain,
                                self.config.velocity_frames)
         result = self._step(history, rng)
+        with _timed(result.timings_ms, "estimate"):
+            refined = refine(result.params, self.likelihood, self.config, result.evaluations)
+            columns = refine_columns(self.config)
+            self.particles[:, columns] += (self.config.refine_feedback
+                                           * (refined.params - result.params)[columns])
+        result = dataclasses.replace(result, params=refined.params, filtered=result.params,
+                                     refined=refined)
         self.total = self.total + result.evaluations
         return result
 
@@ -269,11 +288,9 @@ class ParticleFilter:
         body can judge (silhouette pixels nobody explains).
         """
         n = particles.shape[0]
-        part_ll = self.likelihood.log_parts(particles, ALL_PARTS).sum(axis=1)
-        glob = self.likelihood.log_global(particles)
         count.part += n * N_PARTS
         count.body += n
-        return part_ll + glob + log_prior(particles)
+        return whole_body(self.likelihood, particles)[0]
 
     def finish(self, particles: np.ndarray, log_w: np.ndarray, timer: StageTimer
                ) -> tuple[np.ndarray, np.ndarray, int]:

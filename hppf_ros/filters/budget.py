@@ -22,7 +22,11 @@ Comparisons between filters are fair only at an equal number of likelihood evalu
 * APF with L layers: the whole-body likelihood each layer: ``10 P L`` part, ``P L`` body;
 * SIR: the whole-body likelihood once: ``10 P`` part, ``P`` body.
 
-The tracker's estimate adds ``10`` part and ``1`` body evaluations (its confidences).
+Every filter's estimate is then refined (:mod:`hppf_ros.filters.refine`), which adds the
+same fixed count to each (``refine_evaluations``; 340 part and 34 body evaluations with the
+default settings), so budgets are set on the schedules above. Without refinement the
+tracker's estimate adds ``10`` part and ``1`` body evaluations (its confidences; with it,
+they come from the refinement's own scores).
 """
 
 from __future__ import annotations
