@@ -75,7 +75,8 @@ def test_hppf_tracks_the_synthetic_walk_within_the_accuracy_floor(sequence):
     print(f"\nHPPF 200 particles, {len(tracked)} frames: mean {tracked.mean():.1f} mm, "
           f"max {tracked.max():.1f} mm, {1e3 * seconds / len(errors):.0f} ms/frame; "
           f"stages {estimates[-1].timings_ms}")
-    # measured seed 0: 37.4 mm mean, 66.4 max (38.0 / 54.5 before the refinement)
+    # measured seed 0: 36.9 mm mean, 80.6 max (38.0 / 54.5 before the refinement and the
+    # anthropometric limb girths)
     assert tracked.mean() <= 50.0
     assert tracked.max() <= 120.0
     assert not any(e.lost for e in estimates)

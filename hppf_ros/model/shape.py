@@ -50,17 +50,29 @@ PART_PARTITION: tuple[str, ...] = (
     "left_leg", "left_leg", "right_leg", "right_leg",
 )
 
-# Anthropometric proportions used by BodyShape.from_lengths: x semi-axis at the proximal
-# and distal end as a fraction of the part's own length, and the aspect (y / x semi-axis).
-# Limbs are round; the torso is wider than deep and the head deeper than wide. Values are
-# rounded adult averages (mid-thigh girth ~0.5 m, calf ~0.36 m, upper arm ~0.3 m, forearm
-# ~0.25 m, head 0.155 m wide x 0.19 m deep over a 0.2 m cranium-and-face height).
-_LIMB_PROPORTIONS: dict[str, tuple[float, float]] = {
-    "upper_arm": (0.17, 0.13),
-    "lower_arm": (0.18, 0.13),
-    "thigh": (0.19, 0.125),
-    "shin": (0.12, 0.075),
+# Anthropometry used by BodyShape.from_lengths. Limbs are round: the mid-length girth (m)
+# of a nominal 1.75 m adult (mid-thigh ~0.5 m, calf ~0.36 m, upper arm ~0.3 m, forearm
+# ~0.25 m) scaled by the subject's size (torso + head + left thigh + left shin against
+# the nominal adult's, ``_NOMINAL_SIZE_M``), tapering distally by ``_LIMB_TAPER``
+# (distal / proximal radius). Girth goes with the person, not with one bone: radii
+# proportional to each bone's own length made a subject with short forearms (CMU 07's
+# 0.19 m) thin-armed, and the earlier proportions fell 20-40 % short of these girths on
+# the thigh and shin. Measured, held-out walk/jog/punch, 200 particles, 4 cameras, 30
+# frames, seeds 0-9: 40.7 / 58.7 / 81.4 mm mean error with the old proportions, 35.7 / 59.4
+# / 77.8 with these girths (frames above 100 mm on the walk 1 -> 0 of 300, worst 72 mm);
+# the old proportions scaled by the same factors per limb gave 36.9 / 53.8 / 76.4. Thinner
+# limbs keep their interior points on the silhouette over a wider range of poses, so the
+# likelihood peak is broader. The torso is wider than deep and the
+# head deeper than wide: head 0.155 m wide x 0.19 m deep over a 0.2 m cranium-and-face
+# height, as fractions of the head part's length.
+_LIMB_GIRTH_M: dict[str, float] = {
+    "upper_arm": 0.30, "lower_arm": 0.25, "thigh": 0.50, "shin": 0.36,
 }
+_LIMB_TAPER: dict[str, float] = {
+    "upper_arm": 0.765, "lower_arm": 0.72, "thigh": 0.66, "shin": 0.625,
+}
+#: torso + head (thorax to head top) + thigh + shin of the nominal adult (``default``), m.
+_NOMINAL_SIZE_M = 0.46 + 0.27 + 0.42 + 0.42
 _HEAD_PROPORTIONS = (0.40, 0.45)
 _HEAD_ASPECT = 0.8
 #: Torso: lateral semi-axis 1.5 x hip half-width at the pelvis, 0.8 x shoulder half-width
@@ -120,7 +132,7 @@ class BodyShape:
     @classmethod
     def from_lengths(cls, bones: Mapping[str, float], hip_half_width: float,
                      shoulder_offset: np.ndarray) -> BodyShape:
-        """Shape from bone lengths (m) with radii from the module's proportions.
+        """Shape from bone lengths (m) with radii from the module's anthropometry.
 
         ``bones`` holds ``torso`` (pelvis to thorax), ``head`` (thorax to head top) and the
         eight limb bones by part name (``left_upper_arm`` ...).
@@ -141,10 +153,13 @@ class BodyShape:
         h = PART_INDEX["head"]
         radii[h] = np.array(_HEAD_PROPORTIONS) * lengths[h]
         aspect[h] = _HEAD_ASPECT
+        size = sum(float(bones[n]) for n in ("torso", "head", "left_thigh", "left_shin"))
         for k, name in enumerate(PART_NAMES):
             kind = name.split("_", 1)[-1]
-            if kind in _LIMB_PROPORTIONS:
-                radii[k] = np.array(_LIMB_PROPORTIONS[kind]) * lengths[k]
+            if kind in _LIMB_GIRTH_M:
+                mid = _LIMB_GIRTH_M[kind] / (2 * np.pi) * size / _NOMINAL_SIZE_M
+                proximal = 2 * mid / (1 + _LIMB_TAPER[kind])
+                radii[k] = (proximal, _LIMB_TAPER[kind] * proximal)
         return cls(lengths, radii, aspect, hip_half_width, shoulder_offset, neck)
 
     @classmethod
