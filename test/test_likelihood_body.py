@@ -81,7 +81,7 @@ def test_each_partition_likelihood_peaks_at_the_true_pose(likelihood, partition)
 PATHS = [  # (parameter, partition, sign, total change)
     ("root_x", "torso", 1, 0.15), ("root_y", "torso", -1, 0.15),
     ("body_yaw", "torso", 1, 0.3), ("spine_tilt", "torso", -1, 0.3),
-    ("neck_flexion", "head", 1, 0.45),
+    ("neck_flexion", "head", 1, 0.6),   # the head, a short part, needs longer steps
     ("left_elbow_flexion", "left_arm", 1, 0.45), ("left_elbow_flexion", "left_arm", -1, 0.45),
     ("right_shoulder_abduction", "right_arm", 1, 0.45),
     ("right_hip_flexion", "right_leg", 1, 0.45), ("left_knee_flexion", "left_leg", 1, 0.45),

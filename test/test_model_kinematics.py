@@ -91,9 +91,13 @@ def test_part_frames_are_rotations_along_the_bones():
         assert np.allclose(o[:, k], j[:, JOINT_INDEX[a]])
         tip = o[:, k] + SHAPE.lengths[k] * R[:, k, :, 2]
         assert np.allclose(tip, j[:, JOINT_INDEX[b]])
+    # the head joint lies the crown beyond the head frustum's top, along its axis
     k = PART_INDEX["head"]
-    tip = o[:, k] + SHAPE.lengths[k] * R[:, k, :, 2]
+    assert SHAPE.crown_length > 0.04
+    tip = o[:, k] + (SHAPE.lengths[k] + SHAPE.crown_length) * R[:, k, :, 2]
     assert np.allclose(tip, j[:, JOINT_INDEX["head"]])
+    reach = np.linalg.norm(j[:, JOINT_INDEX["head"]] - j[:, JOINT_INDEX["thorax"]], axis=-1)
+    assert np.allclose(reach, SHAPE.head_top_distance)
 
 
 def test_batching_dtype_and_leading_shape():

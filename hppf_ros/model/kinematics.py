@@ -26,7 +26,8 @@ Frames and conventions (all right-handed, metres, radians):
 * Torso: ``R_torso = R_body Rz(az) Ry(tilt) Rz(-az)``: a lean of ``tilt`` toward the body
   direction ``(cos az, sin az, 0)`` with no twist. Thorax = ``pelvis + R_torso (0,0,L)``.
 * Head: ``R_head = R_torso Ry(neck_flexion) Rx(-neck_lateral)`` (forward nod and lean to
-  the left positive). Head top = ``thorax + R_head (0, 0, neck_length + head_length)``.
+  the left positive). Head joint = ``thorax + R_head (0, 0, neck + head_length + crown)``
+  (the frustum ends ``crown_length`` below the HumanEva head joint).
 * Shoulders: ``thorax + R_torso (ox, +/-oy, oz)`` (``BodyShape.shoulder_offset``).
 * Limb chain (side sign ``s`` = +1 left, -1 right; at zero angles limbs hang along -z):
   ``R_upper = R_parent Ry(-flexion) Rx(s*abduction) Rz(-s*twist)`` (intrinsic Y-X-Z: flexion
@@ -145,7 +146,8 @@ def forward_kinematics(params: np.ndarray, shape: BodyShape) -> BodyPose:
     thorax = pelvis + L[PART_INDEX["torso"]] * torso[:, :, 2]
     head_rot = torso @ rot_y(_col(p, "neck_flexion")) @ rot_x(-_col(p, "neck_lateral"))
     head_base = thorax + dt.type(shape.neck_length) * head_rot[:, :, 2]
-    head_top = head_base + L[PART_INDEX["head"]] * head_rot[:, :, 2]
+    head_reach = L[PART_INDEX["head"]] + dt.type(shape.crown_length)
+    head_top = head_base + head_reach * head_rot[:, :, 2]
 
     rotations = np.empty((n, N_PARTS, 3, 3), dtype=dt)
     origins = np.empty((n, N_PARTS, 3), dtype=dt)

@@ -83,6 +83,18 @@ _TORSO_TOP_LATERAL = 0.8
 #: The head frustum starts this fraction of the thorax-to-head-top distance above the
 #: thorax (the rest is the neck, which the model does not draw).
 NECK_FRACTION = 0.25
+#: ... and ends this fraction of it below the HumanEva ``head`` joint: the toolbox puts
+#: that joint a fixed 316.1 mm from the thorax, some 6 cm above the top of a real head
+#: (humaneva.md), so a frustum reaching it covers background above every subject's head.
+#: Measured, held-out motion model, 200 particles, 4 cameras, 30 frames, seeds 0-19, mean
+#: error without -> with the crown: walk 36.5 -> 36.2 mm, jog 58.9 -> 57.6 mm (frames above
+#: 100 mm on the jog 13 -> 5 of 600); seeds 0-9 of the punch 77.8 -> 77.9. Small next to
+#: the seed-to-seed spread (float-level differences alone moved a 10-seed jog mean by 3 mm),
+#: but the biases it removes are clear: the estimate's neck flexion was -5.2 degrees off on
+#: average (the long head tipped back to stay on the silhouette) and its joints 5-10 mm
+#: low; with the crown +0.5 degrees and 0-4 mm. The head's radii stay those of the
+#: full-length head (its width and depth do not change with the convention).
+CROWN_FRACTION = 0.19
 
 
 class ShapeError(ValueError):
@@ -102,6 +114,8 @@ class BodyShape:
     * ``shoulder_offset`` (3,): left shoulder joint relative to the thorax (torso top), in
       the torso frame (x forward, y left, z up); the right one has y negated.
     * ``neck_length``: thorax to the head frustum's base along the head axis.
+    * ``crown_length``: the head frustum's top to the HumanEva ``head`` joint, further along
+      the head axis (see ``CROWN_FRACTION``; 0 in shapes saved before it existed).
     """
 
     lengths: np.ndarray
@@ -110,6 +124,7 @@ class BodyShape:
     hip_half_width: float
     shoulder_offset: np.ndarray
     neck_length: float
+    crown_length: float = 0.0
 
     def __post_init__(self) -> None:
         for name, shape in (("lengths", (N_PARTS,)), ("radii", (N_PARTS, 2)),
@@ -121,12 +136,13 @@ class BodyShape:
                 raise ShapeError(f"BodyShape.{name}: non-finite values {arr}")
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
-        for name in ("hip_half_width", "neck_length"):
+        for name in ("hip_half_width", "neck_length", "crown_length"):
             object.__setattr__(self, name, float(getattr(self, name)))
         if np.any(self.lengths <= 0) or np.any(self.radii <= 0) or np.any(self.aspect <= 0):
             raise ShapeError("BodyShape: lengths, radii and aspects must be positive")
-        if self.hip_half_width <= 0 or self.neck_length < 0:
-            raise ShapeError("BodyShape: hip_half_width must be > 0 and neck_length >= 0")
+        if self.hip_half_width <= 0 or self.neck_length < 0 or self.crown_length < 0:
+            raise ShapeError("BodyShape: hip_half_width must be > 0, neck_length and "
+                             "crown_length >= 0")
 
     # -- construction -------------------------------------------------------------------
     @classmethod
@@ -160,7 +176,9 @@ class BodyShape:
                 mid = _LIMB_GIRTH_M[kind] / (2 * np.pi) * size / _NOMINAL_SIZE_M
                 proximal = 2 * mid / (1 + _LIMB_TAPER[kind])
                 radii[k] = (proximal, _LIMB_TAPER[kind] * proximal)
-        return cls(lengths, radii, aspect, hip_half_width, shoulder_offset, neck)
+        crown = CROWN_FRACTION * float(bones["head"])
+        lengths[h] -= crown
+        return cls(lengths, radii, aspect, hip_half_width, shoulder_offset, neck, crown)
 
     @classmethod
     def default(cls) -> BodyShape:
@@ -179,8 +197,8 @@ class BodyShape:
 
     @property
     def head_top_distance(self) -> float:
-        """Thorax to head top (the HumanEva ``head`` joint), m."""
-        return self.neck_length + float(self.lengths[PART_INDEX["head"]])
+        """Thorax to the HumanEva ``head`` joint, m."""
+        return self.neck_length + float(self.lengths[PART_INDEX["head"]]) + self.crown_length
 
     # -- persistence --------------------------------------------------------------------
     def to_dict(self, prefix: str = "") -> dict[str, np.ndarray]:
@@ -192,6 +210,7 @@ class BodyShape:
             f"{prefix}hip_half_width": np.array(self.hip_half_width),
             f"{prefix}shoulder_offset": self.shoulder_offset.copy(),
             f"{prefix}neck_length": np.array(self.neck_length),
+            f"{prefix}crown_length": np.array(self.crown_length),
         }
 
     @classmethod
@@ -203,8 +222,11 @@ class BodyShape:
         missing = [prefix + k for k in keys if prefix + k not in data]
         if missing:
             raise ShapeError(f"{source}: missing body shape keys {missing}")
+        values = {k: np.asarray(data[prefix + k], dtype=float) for k in keys}
+        if prefix + "crown_length" in data:
+            values["crown_length"] = np.asarray(data[prefix + "crown_length"], dtype=float)
         try:
-            return cls(**{k: np.asarray(data[prefix + k], dtype=float) for k in keys})
+            return cls(**values)
         except ShapeError as exc:
             raise ShapeError(f"{source}: {exc}") from exc
 
