@@ -203,11 +203,8 @@ class Tracker:
         del self.history[:-HISTORY_LENGTH]
         timings = dict(result.timings_ms)
         timings["observation"] = observation_ms
-        known = result.refined
-        if known is not None and known.log_parts is None:
-            known = None
         return self._report(frame_set, result.params, timings, start,
-                            result.evaluations.as_dict(), known)
+                            result.evaluations.as_dict(), result.refined)
 
     def _report(self, frame_set: FrameSet, params: np.ndarray, timings: dict[str, float],
                 start: float, evaluations: dict[str, int], known: Refined | None = None
@@ -215,7 +212,7 @@ class Tracker:
         """The estimate of ``params``; ``known`` carries its likelihood terms if evaluated."""
         est_start = time.perf_counter()
         single = params[None].astype(float)
-        if known is not None:
+        if known is not None and known.log_parts is not None:
             log_parts, log_glob = np.asarray(known.log_parts, float), float(known.log_global)
         else:
             log_parts = np.asarray(self.likelihood.log_parts(single, ALL_PARTS), dtype=float)[0]

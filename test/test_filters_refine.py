@@ -85,12 +85,11 @@ def test_refinement_recovers_a_displaced_pelvis_and_knee_on_rendered_views(scene
 
 
 def test_refinement_keeps_a_pose_that_is_already_the_best_candidate(scene_likelihood):
-    """From the truth nothing in the grid scores higher by much: the pose barely moves."""
+    """From the truth every +-4 cm / +-2.4 cm pelvis move scores lower: the pose stays."""
     truth = true_pose()
     out = refine(truth, scene_likelihood, FilterConfig(refine_columns=["root_x", "root_y"]),
                  Evaluations())
-    assert abs(out.params[0] - truth[0]) <= 0.0144 + 1e-12   # at most the second round's step
-    assert abs(out.params[1] - truth[1]) <= 0.0144 + 1e-12
+    np.testing.assert_array_equal(out.params, truth)
 
 
 def test_refinement_off_returns_the_pose_unevaluated():

@@ -103,14 +103,19 @@ def test_likelihood_decreases_along_a_perturbation_path(likelihood, name, partit
     assert ll[-1] < ll[0] - 1.5, (name, ll)
 
 
-def test_relevance_of_a_part_hidden_behind_the_torso_is_zero():
-    """Arms hanging, a camera exactly at the subject's left: the right upper arm is hidden."""
+@pytest.fixture(scope="module")
+def side_scene():
+    """Arms hanging, a camera exactly at the subject's left (the right upper arm hidden)."""
     p = np.zeros(24)
     p[PARAM_INDEX["root_z"]] = 0.95
     side = Camera.look_at("C1", np.array([0.0, 4.0, 1.1]), np.array([0.0, 0.0, 1.1]),
                           656, 490, 765.0, 765.0, 328.0, 245.0)
-    cams = [side] + ring_cameras()[1:]
-    scene = render_scene(p, cams, seed=8)
+    return render_scene(p, [side] + ring_cameras()[1:], seed=8)
+
+
+def test_relevance_of_a_part_hidden_behind_the_torso_is_zero(side_scene):
+    """Arms hanging, a camera exactly at the subject's left: the right upper arm is hidden."""
+    p, cams, scene = side_scene.pose, side_scene.cameras, side_scene
     L = BodyLikelihood(SHAPE, cams, ALL_CUES)
     L.set_observations(scene.observations)
     L.set_reference_colours(p)
@@ -132,14 +137,9 @@ def test_relevance_of_a_part_hidden_behind_the_torso_is_zero():
     assert M[0, 0, 0] > 0.8
 
 
-def test_hidden_points_cost_the_occluded_penalty():
+def test_hidden_points_cost_the_occluded_penalty(side_scene):
     """Hidden is free with ``occluded_penalty = 0`` (the paper); else each hidden share costs q."""
-    p = np.zeros(24)
-    p[PARAM_INDEX["root_z"]] = 0.95
-    side = Camera.look_at("C1", np.array([0.0, 4.0, 1.1]), np.array([0.0, 0.0, 1.1]),
-                          656, 490, 765.0, 765.0, 328.0, 245.0)
-    cams = [side] + ring_cameras()[1:]
-    scene = render_scene(p, cams, seed=8)
+    p, cams, scene = side_scene.pose, side_scene.cameras, side_scene
     logs = {}
     for q in (0.0, 0.5):
         L = BodyLikelihood(SHAPE, cams, dataclasses.replace(ALL_CUES, occluded_penalty=q))

@@ -45,7 +45,7 @@ from typing import Protocol
 import numpy as np
 
 from hppf_ros.config import FilterConfig
-from hppf_ros.filters.refine import Refined, check_refine, refine, refine_columns, whole_body
+from hppf_ros.filters.refine import Refined, check_refine, refine, whole_body
 from hppf_ros.model.kinematics import joint_positions
 from hppf_ros.model.params import ANGLE_INDEX, N_PARAMS, check_params, index_of
 from hppf_ros.model.shape import N_PARTS, BodyShape
@@ -242,7 +242,8 @@ class ParticleFilter:
                  shape: BodyShape, n_particles: int) -> None:
         if n_particles < 2:
             raise ValueError(f"particles: need at least 2, got {n_particles}")
-        check_refine(config)
+        #: Parameter columns the refinement searches and the feedback moves (checked once).
+        self.refine_columns = check_refine(config)
         self.config = config
         self.likelihood = likelihood
         self.motion = motion
@@ -266,8 +267,9 @@ class ParticleFilter:
                                self.config.velocity_frames)
         result = self._step(history, rng)
         with _timed(result.timings_ms, "estimate"):
-            refined = refine(result.params, self.likelihood, self.config, result.evaluations)
-            columns = refine_columns(self.config)
+            columns = self.refine_columns
+            refined = refine(result.params, self.likelihood, self.config, result.evaluations,
+                             columns)
             self.particles[:, columns] += (self.config.refine_feedback
                                            * (refined.params - result.params)[columns])
         result = dataclasses.replace(result, params=refined.params, filtered=result.params,

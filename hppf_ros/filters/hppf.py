@@ -87,10 +87,10 @@ from hppf_ros.model.params import (
     log_prior,
     partition_prior,
 )
-from hppf_ros.model.shape import PART_NAMES, PART_PARTITION
+from hppf_ros.model.shape import PART_NAMES, PARTITION_PARTS
 
 #: Number of body parts in each partition (for the evaluation count).
-PARTS_IN_PARTITION: dict[str, int] = {x: PART_PARTITION.count(x) for x in set(PART_PARTITION)}
+PARTS_IN_PARTITION: dict[str, int] = {x: len(ids) for x, ids in PARTITION_PARTS.items()}
 
 GLOBAL_WEIGHTS = ("global", "global_parts")
 NUDGE_BY = ("last", "level")
@@ -167,9 +167,8 @@ class HPPF(ParticleFilter):
         numbers: a part's likelihood does not depend on which others are asked for; the
         call's fixed cost is paid once, measured 1-2 ms per frame at 200 particles).
         """
-        ids = [PART_NAMES.index(p) for x in partitions
-               for p, part_of in zip(PART_NAMES, PART_PARTITION, strict=True) if part_of == x]
-        per_part = np.asarray(self.likelihood.log_parts(particles, np.array(ids)), float)
+        ids = np.concatenate([PARTITION_PARTS[x] for x in partitions])
+        per_part = np.asarray(self.likelihood.log_parts(particles, ids), float)
         count.part += per_part.size
         out, start = {}, 0
         for x in partitions:

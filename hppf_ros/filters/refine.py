@@ -37,7 +37,8 @@ the filter's own estimate (``FilterResult.filtered``).
 Measured, held-out motion model, 200 particles, 4 cameras, 30 frames, seeds 0-9 (mean 3D
 error mm, frames above 100 mm of 300), without -> with the default refinement: walking
 46.3 (7) -> 40.7 (1); jogging 61.0 (6) -> 58.7 (5); punching 83.3 (93) -> 81.4 (83).
-Variants on the same runs: three rounds 39.5 / 64.6 / 72.0 (3 ms more per frame); no
+Variants on the same runs (before the limb girths of ``hppf_ros.model.shape``): three rounds
+39.5 / 64.6 / 72.0 (3 ms more per frame); no
 feedback 41.2 / 57.7 / 81.6; feedback 1 on the walk 40.4; root columns only, walk 40.7 with
 feedback 0 (seeds 0-4, 45.8 without); scoring without G 41.5 / - / 76.3 at three rounds.
 
@@ -74,9 +75,9 @@ def refine_columns(config: FilterConfig) -> np.ndarray:
         raise ValueError(f"filter.refine_columns: {exc.args[0]}") from None
 
 
-def check_refine(config: FilterConfig) -> None:
-    """Raise ``ValueError`` naming the ``filter.refine_*`` key that is out of range."""
-    refine_columns(config)
+def check_refine(config: FilterConfig) -> np.ndarray:
+    """The refined columns; ``ValueError`` naming the ``filter.refine_*`` key out of range."""
+    columns = refine_columns(config)
     if config.refine_rounds < 0:
         raise ValueError(f"filter.refine_rounds: need >= 0, got {config.refine_rounds}")
     if config.refine_steps < 2:
@@ -89,6 +90,7 @@ def check_refine(config: FilterConfig) -> None:
     if config.refine_position_m <= 0 or config.refine_angle_rad <= 0:
         raise ValueError("filter.refine_position_m and filter.refine_angle_rad: need > 0, got "
                          f"{config.refine_position_m} and {config.refine_angle_rad}")
+    return columns
 
 
 @dataclasses.dataclass(frozen=True)
@@ -149,7 +151,7 @@ def candidates_around(x: np.ndarray, columns: np.ndarray, unit: np.ndarray,
 
 
 def refine(params: np.ndarray, likelihood: Likelihood, config: FilterConfig,
-           count: Evaluations) -> Refined:
+           count: Evaluations, columns: np.ndarray | None = None) -> Refined:
     """``params (24,)`` after the batched coordinate search of the module docstring.
 
     Each round scores, in one batched call, the current pose and the pose with one of
@@ -160,9 +162,9 @@ def refine(params: np.ndarray, likelihood: Likelihood, config: FilterConfig,
     affordable: a call's cost is mostly fixed below ~50 poses), and the spans shrink by
     ``refine_shrink``. The result is the best pose scored in any round (the combined step
     of the last round is left unscored and not taken), so the score never decreases. Adds the
-    evaluations to ``count``.
+    evaluations to ``count``. ``columns``: ``refine_columns(config)``, if already known.
     """
-    columns = refine_columns(config)
+    columns = refine_columns(config) if columns is None else columns
     x = np.asarray(params, dtype=float).copy()
     if columns.size == 0 or config.refine_rounds == 0:
         return Refined(x)

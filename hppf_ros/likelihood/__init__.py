@@ -30,7 +30,8 @@ from hppf_ros.likelihood.body import (
 )
 from hppf_ros.likelihood.footprint import Footprints, footprints, rasterise_parts
 from hppf_ros.likelihood.occlusion import covered
-from hppf_ros.likelihood.parts import PARTITION_PARTS, part_ids
+from hppf_ros.likelihood.parts import part_ids
+from hppf_ros.model.shape import PARTITION_PARTS
 
 __all__ = [
     "MIN_REFERENCE_VISIBILITY",

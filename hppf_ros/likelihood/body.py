@@ -45,7 +45,6 @@ from hppf_ros.likelihood import alignment
 from hppf_ros.likelihood.footprint import Footprints, footprints
 from hppf_ros.likelihood.occlusion import covered_points_last
 from hppf_ros.likelihood.parts import (
-    PARTITION_PARTS,
     colour_match,
     contour_weights,
     edge_terms,
@@ -55,7 +54,7 @@ from hppf_ros.likelihood.parts import (
 from hppf_ros.model.kinematics import BodyPose, forward_kinematics
 from hppf_ros.model.params import check_params
 from hppf_ros.model.points import PartPoints
-from hppf_ros.model.shape import N_PARTS, BodyShape
+from hppf_ros.model.shape import N_PARTS, PARTITION_PARTS, BodyShape
 from hppf_ros.observe import NO_LABEL, Observation, histograms, pixel_index, take
 
 #: A part needs at least this share of its interior points visible in a camera at

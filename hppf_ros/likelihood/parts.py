@@ -44,22 +44,7 @@ from __future__ import annotations
 import numpy as np
 
 from hppf_ros.likelihood.jit import compile_loops, use_compiled
-from hppf_ros.model.params import PARTITIONS
-from hppf_ros.model.shape import N_PARTS, PART_NAMES, PART_PARTITION
-
-#: The parts each filter partition is scored by, from the model's part-to-partition map:
-#: torso -> torso; head -> head; each arm -> its upper and lower arm; each leg -> its
-#: thigh and shin. Every part belongs to exactly one partition, so the partition
-#: likelihoods of a level are independent observations, as the per-partition resampling
-#: assumes. (The torso partition's parameters also move every other part, but at level 1
-#: the limbs are still at the previous frame's values: scoring them would blame the torso
-#: for the limbs' motion.)
-PARTITION_PARTS: dict[str, np.ndarray] = {
-    name: np.flatnonzero(np.array(PART_PARTITION) == name) for name in PARTITIONS
-}
-for _v in PARTITION_PARTS.values():
-    _v.setflags(write=False)
-assert sorted(np.concatenate(list(PARTITION_PARTS.values()))) == list(range(N_PARTS))
+from hppf_ros.model.shape import N_PARTS, PART_NAMES
 
 
 def part_ids(parts: object) -> np.ndarray:

@@ -36,6 +36,8 @@ from typing import Any
 
 import numpy as np
 
+from hppf_ros.model.params import PARTITIONS
+
 #: The 10 parts, in the order of every ``(..., 10, ...)`` array.
 PART_NAMES: tuple[str, ...] = (
     "torso", "head",
@@ -49,6 +51,20 @@ PART_PARTITION: tuple[str, ...] = (
     "torso", "head", "left_arm", "left_arm", "right_arm", "right_arm",
     "left_leg", "left_leg", "right_leg", "right_leg",
 )
+
+#: The parts each filter partition is scored by, from the model's part-to-partition map:
+#: torso -> torso; head -> head; each arm -> its upper and lower arm; each leg -> its
+#: thigh and shin. Every part belongs to exactly one partition, so the partition
+#: likelihoods of a level are independent observations, as the per-partition resampling
+#: assumes. (The torso partition's parameters also move every other part, but at level 1
+#: the limbs are still at the previous frame's values: scoring them would blame the torso
+#: for the limbs' motion.)
+PARTITION_PARTS: dict[str, np.ndarray] = {
+    name: np.flatnonzero(np.array(PART_PARTITION) == name) for name in PARTITIONS
+}
+for _v in PARTITION_PARTS.values():
+    _v.setflags(write=False)
+assert sorted(np.concatenate(list(PARTITION_PARTS.values()))) == list(range(N_PARTS))
 
 # Anthropometry used by BodyShape.from_lengths. Limbs are round: the mid-length girth (m)
 # of a nominal 1.75 m adult (mid-thigh ~0.5 m, calf ~0.36 m, upper arm ~0.3 m, forearm
