@@ -51,6 +51,7 @@ from typing import Any
 
 import numpy as np
 
+from hppf_ros.errors import HppfError
 from hppf_ros.evaluate import error_2d, error_3d
 from hppf_ros.joints import JOINT_GROUPS
 
@@ -58,7 +59,7 @@ SUBJECT, ACTION, TRIAL = "S2", "Combo", 1
 NODE_NAME = "hppf_tracker"
 
 
-class DemoError(RuntimeError):
+class DemoError(RuntimeError, HppfError):
     """A demo stage failed; the message names the stage and what to look at."""
 
 

@@ -32,6 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hppf_ros.errors import HppfError
+
 __all__ = ["CAL_NUMBERS", "CalData", "CalibrationError", "read_cal", "write_cal"]
 
 log = logging.getLogger(__name__)
@@ -40,7 +42,7 @@ log = logging.getLogger(__name__)
 CAL_NUMBERS = 22
 
 
-class CalibrationError(ValueError):
+class CalibrationError(ValueError, HppfError):
     """A calibration (``.cal`` file, CameraInfo, camera parameters) is malformed.
 
     The message names the file or field and says what was expected and what was found.

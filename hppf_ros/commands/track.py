@@ -55,6 +55,8 @@ from typing import Any
 
 import numpy as np
 
+from hppf_ros.errors import HppfError
+
 log = logging.getLogger(__name__)
 
 JOINTS_TOPIC = "/hppf_tracker/joints"
@@ -62,7 +64,7 @@ JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"
 DEFAULT_BODY_ID = "hppf0"
 
 
-class TrackCommandError(ValueError):
+class TrackCommandError(ValueError, HppfError):
     """Bad input to ``hppf track`` (the message names the file or option)."""
 
 

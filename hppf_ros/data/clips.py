@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hppf_ros.errors import HppfError
 from hppf_ros.joints import N_JOINTS
 
 #: CMU joint names for each of the 15 HumanEva joints (a pair is averaged).
@@ -53,7 +54,7 @@ _REQUIRED_KEYS = ("fps", "joint_names", "parents", "offsets", "rotations",
                   "root_translation", "positions")
 
 
-class ClipError(ValueError):
+class ClipError(ValueError, HppfError):
     """A clip file is missing, unreadable or not in the documented npz format."""
 
 

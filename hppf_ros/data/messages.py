@@ -35,13 +35,14 @@ import numpy as np
 
 from hppf_ros.camera.camera_info import camera_from_info, camera_info_fields
 from hppf_ros.camera.extrinsics import camera_pose_from_transform, camera_to_transform
+from hppf_ros.errors import HppfError
 from hppf_ros.joints import JOINT_NAMES, N_JOINTS
 
 if TYPE_CHECKING:
     from hppf_ros.camera import Camera
 
 
-class MessageError(ValueError):
+class MessageError(ValueError, HppfError):
     """A message field is malformed; ``topic`` and ``field`` say where."""
 
     def __init__(self, topic: str, field: str, problem: str) -> None:

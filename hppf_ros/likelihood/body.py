@@ -41,6 +41,7 @@ import numpy as np
 from hppf_ros.camera import Camera
 from hppf_ros.camera.model import project_all
 from hppf_ros.config import LikelihoodConfig, ModelConfig
+from hppf_ros.errors import HppfError
 from hppf_ros.likelihood import alignment
 from hppf_ros.likelihood.footprint import Footprints, footprints
 from hppf_ros.likelihood.occlusion import covered_points_last
@@ -62,7 +63,7 @@ from hppf_ros.observe import NO_LABEL, Observation, histograms, pixel_index, tak
 MIN_REFERENCE_VISIBILITY = 0.25
 
 
-class LikelihoodError(ValueError):
+class LikelihoodError(ValueError, HppfError):
     """Bad input to the likelihood (observations, particles, configuration)."""
 
 

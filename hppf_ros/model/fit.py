@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
+from hppf_ros.errors import HppfError
 from hppf_ros.joints import JOINT_INDEX, JOINT_NAMES, N_JOINTS
 from hppf_ros.model.kinematics import (
     canonical_params,
@@ -85,7 +86,7 @@ PART_BONES: dict[str, tuple[str, str]] = {
 assert set(PART_BONES) == set(PART_NAMES)
 
 
-class FitError(ValueError):
+class FitError(ValueError, HppfError):
     """Bad input to the fit or a malformed fitted-sequence file."""
 
 

@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from hppf_ros.errors import HppfError
 from hppf_ros.model.params import PARTITIONS
 
 #: The 10 parts, in the order of every ``(..., 10, ...)`` array.
@@ -113,7 +114,7 @@ NECK_FRACTION = 0.25
 CROWN_FRACTION = 0.19
 
 
-class ShapeError(ValueError):
+class ShapeError(ValueError, HppfError):
     """A body shape file or dictionary is malformed."""
 
 

@@ -39,12 +39,14 @@ from sklearn.decomposition import PCA
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.mixture import GaussianMixture
 
+from hppf_ros.errors import HppfError
+
 #: Relative and absolute diagonal floors of every covariance (see module docstring).
 _REL_FLOOR = 1e-6
 _ABS_FLOOR = 1e-12
 
 
-class APMError(ValueError):
+class APMError(ValueError, HppfError):
     """Bad input to the action primitive model, or a malformed model file."""
 
 

@@ -16,6 +16,8 @@
 
 from __future__ import annotations
 
+from hppf_ros.errors import HppfError
 
-class ObserveError(ValueError):
+
+class ObserveError(ValueError, HppfError):
     """An image, background set or setting is unusable; the message names the camera."""

@@ -64,6 +64,7 @@ from typing import Any
 from hppf_ros.data.bag import topics as tp
 from hppf_ros.data.bag.codec import deserialize, serialize
 from hppf_ros.data.bag.errors import BagError
+from hppf_ros.errors import HppfError
 
 DEFAULT_CLOCK_HZ = 40.0
 DEFAULT_LOCKSTEP_TOPIC = "/hppf_tracker/joints"
@@ -77,7 +78,7 @@ EXTRINSICS_SUFFIX = "/extrinsics"
 TRANSFORM_STAMPED_TYPE = "geometry_msgs/msg/TransformStamped"
 
 
-class PlayerError(RuntimeError):
+class PlayerError(RuntimeError, HppfError):
     """The bag cannot be replayed; the message names the bag and the reason."""
 
 

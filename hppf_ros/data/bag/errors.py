@@ -16,6 +16,8 @@
 
 from __future__ import annotations
 
+from hppf_ros.errors import HppfError
 
-class BagError(RuntimeError):
+
+class BagError(RuntimeError, HppfError):
     """A bag cannot be written or read; the message names the bag (and topic, if any)."""

@@ -21,8 +21,10 @@ expected so that the user can fix the tree, not debug our code.
 
 from __future__ import annotations
 
+from hppf_ros.errors import HppfError
 
-class HumanEvaError(ValueError):
+
+class HumanEvaError(ValueError, HppfError):
     """A HumanEva file or directory is missing or not in the expected format.
 
     The message names the file (or directory) and what was expected.

@@ -32,12 +32,13 @@ import math
 import numpy as np
 
 from hppf_ros.camera import Camera
+from hppf_ros.errors import HppfError
 
 #: Reference image width the focal length is quoted for (HumanEva-II).
 REFERENCE_WIDTH = 656
 
 
-class RigError(ValueError):
+class RigError(ValueError, HppfError):
     """No camera placement sees the whole subject."""
 
 

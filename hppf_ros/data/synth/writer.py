@@ -59,6 +59,7 @@ from hppf_ros.data.synth.render import CameraRays, add_sensor_noise, render_body
 from hppf_ros.data.synth.rig import RigSpec, check_visibility, fit_rig
 from hppf_ros.data.synth.scene import Scene
 from hppf_ros.data.synth.skeleton import clip_pose, rest_pose
+from hppf_ros.errors import HppfError
 
 MOCAP_RATE_HZ = 2.0 * VIDEO_RATE_HZ  # HumanEva-II mocap: two rows per video frame
 #: Rows of the static trial (a neutral T-pose).
@@ -67,7 +68,7 @@ STATIC_ROWS = 5
 ROOM_MARGIN_M = 2.0
 
 
-class SynthError(ValueError):
+class SynthError(ValueError, HppfError):
     """The requested synthetic sequence cannot be made (bad clip, range or output folder)."""
 
 
