@@ -111,7 +111,7 @@ def test_bad_message_fields_leave_nothing_and_name_the_field(tmp_path):
 def test_unknown_storage_and_missing_parent(tmp_path):
     with pytest.raises(BagError, match="unknown storage 'zip'"):
         AtomicBagWriter(tmp_path / "b", storage="zip")
-    with pytest.raises(BagError, match="parent directory"):
+    with pytest.raises(BagError, match=f"directory {tmp_path / 'no'} does not exist"):
         with AtomicBagWriter(tmp_path / "no" / "b"):
             pass
 
@@ -137,3 +137,33 @@ def test_frame_stamps_are_exact_integers():
     assert stamps[1] - stamps[0] == 16_666_667  # 16.666... ms rounded half up
     assert [tp.stamp_frame(s) for s in stamps] == frames.tolist()
     assert all(isinstance(s, int) for s in stamps)
+
+
+def test_bag_is_marked_and_only_our_bags_are_replaced(tmp_path):
+    bag = tmp_path / "out"
+    _write_small_bag(bag)
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())
+    assert meta["rosbag2_bagfile_information"]["custom_data"]["written_by"] == "hppf_ros"
+    foreign = tmp_path / "photos"
+    foreign.mkdir()
+    (foreign / "holiday.jpg").write_bytes(b"\xff\xd8 not ours")
+    with pytest.raises(BagError, match=f"{foreign}: refusing to replace a directory"):
+        _write_small_bag(foreign, force=True)
+    assert [p.name for p in foreign.iterdir()] == ["holiday.jpg"]
+    assert (foreign / "holiday.jpg").read_bytes() == b"\xff\xd8 not ours"
+    assert _siblings(bag) == ["out", "photos"]
+
+
+@pytest.mark.parametrize("where", ["same", "inside", "parent", "symlink"])
+def test_output_colliding_with_an_input_is_refused(tmp_path, where):
+    source = tmp_path / "input_bag"
+    _write_small_bag(source, values=(5,))
+    out = {"same": source, "inside": source / "result", "parent": tmp_path,
+           "symlink": tmp_path / "link"}[where]
+    if where == "symlink":
+        out.symlink_to(source)
+    with pytest.raises(BagError, match="the input"):
+        with AtomicBagWriter(out, force=True, inputs=[source]):
+            pass
+    with Reader(source) as r:
+        assert [deserialize(raw, c.msgtype).data[0] for c, _, raw in r.messages()] == [5]

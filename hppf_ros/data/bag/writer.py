@@ -24,6 +24,11 @@ Layout: ``<parent>/.<name>.partial-XXXX/<name>/`` is what rosbags writes (its st
 is named after the bag directory, ``<name>.mcap``), and that directory is renamed to
 ``<parent>/<name>``: same file system, so the rename is atomic. With ``force`` an existing
 output is moved aside only after the new bag is complete, and then deleted.
+
+Before anything is written the output is checked (``hppf_ros.data.outputs.check_output``):
+its parent must be writable, it must not be one of ``inputs`` (nor inside one, nor contain
+one), and an existing output is replaced only with ``force`` and only if it is a bag this
+package wrote: every bag carries ``written_by: hppf_ros`` in its metadata ``custom_data``.
 """
 
 from __future__ import annotations
@@ -41,6 +46,13 @@ from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 
 from hppf_ros.data.bag.codec import TYPESTORE, build, serialize
 from hppf_ros.data.bag.errors import BagError
+from hppf_ros.data.outputs import (
+    WRITTEN_BY,
+    WRITTEN_BY_KEY,
+    OutputError,
+    check_output,
+    replace_path,
+)
 
 #: ``--storage`` names -> rosbags plugins. MCAP first: rosbag2's default and self-describing.
 STORAGES: dict[str, StoragePlugin] = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
@@ -50,33 +62,38 @@ class AtomicBagWriter:
     """Context manager around ``rosbags.rosbag2.Writer`` that commits by rename.
 
     ``storage`` is ``"mcap"`` or ``"sqlite3"``; an existing ``path`` is refused unless
-    ``force``. Use ``add_connection`` / ``write`` / ``set_custom_data`` inside the ``with``.
+    ``force`` and written by this package; ``inputs`` (files or bags the command reads)
+    may not be, contain or be inside ``path``. Use ``add_connection`` / ``write`` /
+    ``set_custom_data`` inside the ``with``.
     """
 
     def __init__(self, path: str | os.PathLike[str], *, storage: str = "mcap",
-                 force: bool = False) -> None:
+                 force: bool = False,
+                 inputs: Sequence[str | os.PathLike[str]] = ()) -> None:
         self.path = Path(path)
         if storage not in STORAGES:
             raise BagError(f"{self.path}: unknown storage {storage!r} "
                            f"(expected one of {', '.join(STORAGES)})")
         self.storage = storage
         self.force = force
+        self.inputs = list(inputs)
         self._tmpdir: Path | None = None
         self._writer: Writer | None = None
 
     # ---- lifecycle -------------------------------------------------------------------
 
     def __enter__(self) -> AtomicBagWriter:
-        if self.path.exists() and not self.force:
-            raise BagError(f"{self.path} exists already; pass force to replace it")
-        parent = self.path.parent
-        if not parent.is_dir():
-            raise BagError(f"{self.path}: parent directory {parent} does not exist")
+        try:
+            check_output(self.path, inputs=self.inputs, force=self.force, what="bag")
+        except OutputError as err:  # callers of the bag tools catch BagError
+            raise BagError(str(err)) from None
+        parent = self.path.absolute().parent
         self._tmpdir = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.partial-", dir=parent))
         try:
             self._writer = Writer(self._tmpdir / self.path.name, version=9,
                                   storage_plugin=STORAGES[self.storage])
             self._writer.open()
+            self._writer.set_custom_data(WRITTEN_BY_KEY, WRITTEN_BY)
         except BaseException:
             self._discard()
             raise
@@ -98,10 +115,8 @@ class AtomicBagWriter:
         self._writer.close()
         self._writer = None
         built = self._tmpdir / self.path.name
-        if self.path.exists():  # only reachable with force: replace after the new bag is whole
-            old = self._tmpdir / f"{self.path.name}.replaced"
-            os.rename(self.path, old)
-        os.rename(built, self.path)
+        # only with force (checked on entry) can the output exist: replaced once whole
+        replace_path(built, self.path, self._tmpdir)
         shutil.rmtree(self._tmpdir)
         self._tmpdir = None
 
