@@ -55,7 +55,7 @@ def test_complete_bag_is_renamed_into_place(tmp_path, storage, suffix):
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] == 9
     assert meta["storage_identifier"] == storage
-    assert meta["custom_data"] == {"who": "test"}
+    assert meta["custom_data"] == {"who": "test", "written_by": "hppf_ros"}
     with Reader(bag) as r:
         got = [(t, deserialize(raw, c.msgtype).data.tolist()) for c, t, raw in r.messages()]
     assert got == [(1000, [7] * 6), (1001, [8] * 6)]
