@@ -45,13 +45,16 @@ Why not ``ros2 bag play``: rosbag2 has no pip wheel, and the bags' extrinsics li
   header stamp is at least the frame set's image stamp, or ``--lockstep-timeout`` passed
   (warning, then it goes on). So an evaluation run drops nothing however slow the tracker.
 
-Exit code 0 at the end of the bag; 2 with a message naming the bag when it is missing,
-corrupt, or has nothing to replay.
+Exit code 0 at the end of the bag, and after SIGINT or SIGTERM (the replay stops between
+two messages, the bag is closed, the publishers destroyed before the context shuts down:
+``hppf_ros.ros.shutdown``); 2 with a message naming the bag when it is missing, corrupt, or
+has nothing to replay.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import importlib
 import struct
@@ -63,8 +66,8 @@ from typing import Any
 
 from hppf_ros.data.bag import topics as tp
 from hppf_ros.data.bag.codec import deserialize, serialize
-from hppf_ros.data.bag.errors import BagError
 from hppf_ros.errors import HppfError
+from hppf_ros.ros.shutdown import ShutdownRequest, Spinner, ros_session
 
 DEFAULT_CLOCK_HZ = 40.0
 DEFAULT_LOCKSTEP_TOPIC = "/hppf_tracker/joints"
@@ -73,6 +76,8 @@ DEFAULT_LOCKSTEP_TIMEOUT_S = 30.0
 LOCKSTEP_GONE_S = 2.0
 #: Longest wait for the readers to acknowledge a group's messages of a latched topic.
 LATCHED_ACK_TIMEOUT_S = 10.0
+#: The acknowledgement wait runs in steps of this many seconds, to see a stop request.
+ACK_POLL_S = 0.1
 CLOCK_TOPIC = "/clock"
 EXTRINSICS_SUFFIX = "/extrinsics"
 TRANSFORM_STAMPED_TYPE = "geometry_msgs/msg/TransformStamped"
@@ -328,15 +333,21 @@ def _parse_args(argv: Sequence[str]) -> argparse.Namespace:
 
 
 class BagPlayer:
-    """The replay node (``hppf_bag_player``); ``play()`` runs one or more passes."""
+    """The replay node (``hppf_bag_player``); ``play()`` runs one or more passes.
 
-    def __init__(self, source: BagSource, args: argparse.Namespace) -> None:
+    Every wait (pacing, lockstep, acknowledgements, ``--delay``, ``--linger``) ends early
+    when ``stop`` is requested (SIGINT/SIGTERM).
+    """
+
+    def __init__(self, source: BagSource, args: argparse.Namespace,
+                 stop: ShutdownRequest) -> None:
         from rclpy.node import Node
 
         from hppf_ros.ros import qos
 
         self.source = source
         self.args = args
+        self.stop = stop
         self.node = Node("hppf_bag_player")
         self.log = self.node.get_logger()
         self.clock = PlaybackClock(source.start_time_ns + int(args.start_offset * 1e9),
@@ -399,7 +410,7 @@ class BagPlayer:
         with self._answered:
             while self._latest_answer_ns is None or self._latest_answer_ns < stamp_ns:
                 now = time.monotonic()
-                if now >= deadline:
+                if now >= deadline or self.stop.requested:
                     return False
                 if self.node.count_publishers(self.args.lockstep_topic) > 0:
                     alone_since = None
@@ -415,13 +426,15 @@ class BagPlayer:
         """Lockstep start: every replayed topic matched, and the answer topic has a writer."""
         deadline = time.monotonic() + timeout_s
         lonely = list(self.publishers)
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and not self.stop.requested:
             lonely = [t for t, p in self.publishers.items() if p.get_subscription_count() == 0]
             answer = self.node.count_publishers(self.args.lockstep_topic) > 0
             if not lonely and answer:
-                time.sleep(0.2)  # let the readers' side of the matching settle too
+                self.stop.sleep(0.2)  # let the readers' side of the matching settle too
                 return True
-            time.sleep(0.05)
+            self.stop.sleep(0.05)
+        if self.stop.requested:
+            return False
         self.log.warning(f"lockstep: still no subscriber on {lonely} or no publisher on "
                          f"{self.args.lockstep_topic} after {timeout_s:g} s; playing anyway")
         return False
@@ -431,40 +444,59 @@ class BagPlayer:
         from rclpy.duration import Duration
 
         for topic in sorted(topics):
-            if not self.publishers[topic].wait_for_all_acked(
-                    Duration(seconds=LATCHED_ACK_TIMEOUT_S)):
-                self.log.warning(f"{topic}: not acknowledged by every reader within "
-                                 f"{LATCHED_ACK_TIMEOUT_S:g} s; going on")
+            deadline = time.monotonic() + LATCHED_ACK_TIMEOUT_S
+            while not self.publishers[topic].wait_for_all_acked(Duration(seconds=ACK_POLL_S)):
+                if self.stop.requested:
+                    return
+                if time.monotonic() >= deadline:
+                    self.log.warning(f"{topic}: not acknowledged by every reader within "
+                                     f"{LATCHED_ACK_TIMEOUT_S:g} s; going on")
+                    break
 
     def play_once(self) -> None:
-        """One pass over the bag from the start offset."""
+        """One pass over the bag from the start offset (ends early on a stop request)."""
         offset_ns = int(self.args.start_offset * 1e9)
         self.clock.restart(self.source.start_time_ns + offset_ns)
-        for group in self.source.groups(offset_ns):
-            delay = self.clock.wall_delay_s(group.time_ns)
-            if delay > 0:
-                time.sleep(delay)
-            for topic, raw in group.messages:
-                self.publishers[topic].publish(raw)
-            self._wait_for_acks({t for t, _ in group.messages} & self._latched)
-            if group.is_frame_set:
-                self.frame_sets_published += 1
-                if self.args.lockstep:
-                    self.clock.pause()
-                    stamp = min(group.image_stamps_ns)
-                    if not self._wait_for_answer(stamp):
-                        self.lockstep_timeouts += 1
-                        self.log.warning(
-                            f"lockstep: no {self.args.lockstep_topic} with stamp >= {stamp} "
-                            f"within {self.args.lockstep_timeout:g} s; going on")
-                    self.clock.resume()
+        with contextlib.closing(self.source.groups(offset_ns)) as groups:
+            for group in groups:
+                if self.stop.sleep(self.clock.wall_delay_s(group.time_ns)):
+                    break
+                self._play_group(group)
         self.clock.pause()  # /clock stays at the last message's time after the end
+
+    def _play_group(self, group: Group) -> None:
+        for topic, raw in group.messages:
+            self.publishers[topic].publish(raw)
+        self._wait_for_acks({t for t, _ in group.messages} & self._latched)
+        if group.is_frame_set:
+            self.frame_sets_published += 1
+            if self.args.lockstep:
+                self.clock.pause()
+                stamp = min(group.image_stamps_ns)
+                answered = self._wait_for_answer(stamp)
+                if not answered and not self.stop.requested:
+                    self.lockstep_timeouts += 1
+                    self.log.warning(
+                        f"lockstep: no {self.args.lockstep_topic} with stamp >= {stamp} "
+                        f"within {self.args.lockstep_timeout:g} s; going on")
+                self.clock.resume()
+
+    def play(self) -> None:
+        """``--delay``, then one pass (or passes until stopped with ``--loop``)."""
+        if self.args.lockstep:
+            self.wait_for_subscribers(self.args.lockstep_timeout)
+        while not self.stop.sleep(self.args.delay):
+            self.play_once()
+            if not self.args.loop:
+                break
+        self.log.info(f"{self.source.path}: {self.frame_sets_published} frame set(s) "
+                      f"replayed, {self.lockstep_timeouts} lockstep timeout(s)"
+                      + (f"; stopped by {self.stop.reason}" if self.stop.requested else ""))
+        self.stop.sleep(self.args.linger)  # reliable and latched data reach slow joiners
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Console entry point ``bag_player``."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    """Console entry point ``bag_player``: 0 at the end or on SIGINT/SIGTERM, 2 on a bad bag."""
     from rclpy.utilities import remove_ros_args
 
     argv = list(sys.argv if argv is None else argv)
@@ -472,41 +504,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         source = BagSource(args.bag, args.topics, args.exclude_topics,
                            skip_clock=args.clock is not None)
-    except (PlayerError, BagError) as err:
+    except HppfError as err:
         print(f"bag_player: error: {err}", file=sys.stderr)
         return 2
-    rclpy.init(args=argv)
-    player = BagPlayer(source, args)
-    executor = SingleThreadedExecutor()
-    executor.add_node(player.node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
-    code = 0
-    try:
-        if args.lockstep:
-            player.wait_for_subscribers(args.lockstep_timeout)
-        while True:
-            if args.delay > 0:
-                time.sleep(args.delay)
-            player.play_once()
-            if not args.loop:
-                break
-        player.log.info(f"{source.path}: {player.frame_sets_published} frame set(s) "
-                        f"replayed, {player.lockstep_timeouts} lockstep timeout(s)")
-    except PlayerError as err:
-        print(f"bag_player: error: {err}", file=sys.stderr)
-        code = 2
-    except KeyboardInterrupt:
-        code = 0
-    finally:
-        if code == 0 and args.linger > 0:
-            time.sleep(args.linger)  # reliable and latched data reach slow joiners
-        executor.shutdown(timeout_sec=1.0)
-        spinner.join(timeout=2.0)
-        player.node.destroy_node()
-        source.close()
-        rclpy.try_shutdown()
-    return code
+    with contextlib.closing(source), ros_session(argv) as stop:
+        player = BagPlayer(source, args, stop)
+        try:
+            with Spinner([player.node], stop):
+                player.play()
+        except HppfError as err:
+            print(f"bag_player: error: {err}", file=sys.stderr)
+            return 2
+        finally:
+            player.node.destroy_node()
+    return 0
 
 
 if __name__ == "__main__":

@@ -567,34 +567,36 @@ class TrackerNode(Node):
             stamp, f"{NODE_NAME}: tracking", self.body_id, level, text, values))
 
     def stop(self) -> None:
-        """End the worker thread (after its current step)."""
+        """End the worker thread after its current step (call before ``destroy_node``).
+
+        The step still publishes its outputs, so the context and the publishers must be
+        alive until this returns.
+        """
         self._slot.close()
         self._worker.join(timeout=30.0)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Console entry point ``tracker_node``."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    """Console entry point ``tracker_node``: 0 after SIGINT/SIGTERM, 2 on a bad parameter.
 
-    rclpy.init(args=sys.argv if argv is None else argv)
-    try:
-        node = TrackerNode()
-    except (ConfigError, ValueError) as err:
-        print(f"tracker_node: error: {err}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.stop()
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
+    The shutdown order (``hppf_ros.ros.shutdown``): the signal stops the executor, the worker
+    finishes its step, the node is destroyed, then the context shuts down.
+    """
+    from hppf_ros.errors import HppfError
+    from hppf_ros.ros.shutdown import Spinner, ros_session
+
+    with ros_session(sys.argv if argv is None else argv) as stop:
+        try:
+            node = TrackerNode()
+        except (HppfError, ValueError) as err:
+            print(f"tracker_node: error: {err}", file=sys.stderr)
+            return 2
+        try:
+            with Spinner([node], stop):
+                stop.wait()
+        finally:
+            node.stop()
+            node.destroy_node()
     return 0
 
 

@@ -1,0 +1,164 @@
+# Copyright 2026 hppf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Orderly shutdown of ``tracker_node`` and ``bag_player`` on SIGINT and SIGTERM.
+
+Why not rclpy's own handlers (what ``rclpy.init()`` installs by default): from inside the
+signal they shut the context down at once. The executor then raises
+``ExternalShutdownException`` in whatever thread spins it, and every other thread that is
+still working (the tracker's worker in the middle of a step, the player's replay loop)
+publishes or logs into a dead context: ``RCLError: publisher's context is invalid``,
+"Failed to publish log message to rosout", exit status 1. ``ros2 launch`` ends its nodes
+with SIGINT and then SIGTERM, so both signals must end the process cleanly.
+
+Here the signal only sets a flag. The main thread, which rclpy never blocks (the executor
+spins in a :class:`Spinner` thread), sees it and winds down in order: stop the executor (no
+more callbacks), let the program's own threads finish their current step, destroy the nodes
+(their timers, publishers and subscriptions), and only then shut the context down. A second
+signal while that runs ends the process at once (the default action of the signal), for a
+shutdown that hangs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import threading
+import time
+from collections.abc import Iterator, Sequence
+from typing import Any
+
+#: The signals that ask for an orderly shutdown (Ctrl-C, and what ``ros2 launch`` sends).
+SHUTDOWN_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: How often a waiting main thread looks at the flag [s]: the shutdown latency.
+POLL_S = 0.05
+#: Longest wait for the executor's last callback when stopping it [s].
+EXECUTOR_STOP_TIMEOUT_S = 5.0
+
+
+class ShutdownRequest:
+    """The flag the signal handlers set; the main thread's sleeps and waits end on it.
+
+    The handler only assigns an attribute: it runs in the main thread between two bytecodes,
+    possibly while that thread holds a lock, so it must not take one (``Event.set`` would).
+    """
+
+    def __init__(self) -> None:
+        self.reason: str | None = None
+        self._previous: dict[int, Any] = {}
+
+    @property
+    def requested(self) -> bool:
+        """Whether a signal (or :meth:`request`) asked to stop."""
+        return self.reason is not None
+
+    def request(self, reason: str) -> None:
+        """Ask to stop from code (e.g. the executor thread died); the first reason stays."""
+        if self.reason is None:
+            self.reason = reason
+
+    def install(self, signals: Sequence[int] = SHUTDOWN_SIGNALS) -> ShutdownRequest:
+        """Handle ``signals`` from now on (main thread only); returns ``self``."""
+        for signum in signals:
+            self._previous[signum] = signal.signal(signum, self._on_signal)
+        return self
+
+    def restore(self) -> None:
+        """Put back the handlers that were there before :meth:`install`."""
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+        self._previous.clear()
+
+    def _on_signal(self, signum: int, _frame: Any) -> None:
+        if self.requested:
+            # The second signal: the orderly shutdown hangs, the user insists.
+            signal.signal(signum, signal.SIG_DFL)
+            os.kill(os.getpid(), signum)
+            return
+        self.request(signal.Signals(signum).name)
+
+    def sleep(self, seconds: float) -> bool:
+        """Sleep ``seconds`` [s] or until a stop is requested; True when it was."""
+        deadline = time.monotonic() + seconds
+        while not self.requested:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                break
+            time.sleep(min(left, POLL_S))
+        return self.requested
+
+    def wait(self) -> str:
+        """Block until a stop is requested; returns its reason (e.g. ``'SIGTERM'``)."""
+        while not self.requested:
+            time.sleep(POLL_S)
+        return self.reason or ""
+
+
+class Spinner:
+    """Spins ``nodes`` in a thread of their own, so the main thread stays free to see signals.
+
+    A context manager: leaving it stops the executor (its running callback finishes) and
+    joins the thread. An exception that ended the spinning (a bug in a callback) requests a
+    stop and is raised again on leaving, with its traceback.
+    """
+
+    def __init__(self, nodes: Sequence[Any], stop: ShutdownRequest) -> None:
+        from rclpy.executors import SingleThreadedExecutor
+
+        self._stop = stop
+        self._error: BaseException | None = None
+        self.executor = SingleThreadedExecutor()
+        for node in nodes:
+            self.executor.add_node(node)
+        self._thread = threading.Thread(target=self._spin, name="hppf_executor", daemon=True)
+
+    def _spin(self) -> None:
+        try:
+            self.executor.spin()
+        except BaseException as err:  # noqa: BLE001 - handed to the main thread
+            self._error = err
+            self._stop.request(f"executor failed: {type(err).__name__}")
+
+    def __enter__(self) -> Spinner:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.executor.shutdown(timeout_sec=EXECUTOR_STOP_TIMEOUT_S)
+        self._thread.join(timeout=EXECUTOR_STOP_TIMEOUT_S)
+        if self._error is not None:
+            raise self._error
+
+
+@contextlib.contextmanager
+def ros_session(args: Sequence[str]) -> Iterator[ShutdownRequest]:
+    """``rclpy.init(args)`` with this module's signal handling instead of rclpy's.
+
+    Yields the :class:`ShutdownRequest`; on leaving, shuts the context down (after the
+    caller destroyed its nodes inside the block) and restores the previous handlers. The
+    handlers go in before ``rclpy.init`` so a signal during start-up is not lost either.
+    """
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = ShutdownRequest().install()
+    try:
+        rclpy.init(args=list(args), signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            yield stop
+        finally:
+            rclpy.try_shutdown()
+    finally:
+        stop.restore()
