@@ -127,14 +127,14 @@ def measure(case: SpeedCase, root: str | None = None) -> dict[str, Any]:
     frames = tracking_frames(sequence, case.frames)
     config = TrackerConfig(seed=case.seed, particles=case.particles, algorithm=case.algorithm)
     run = track(sequence, config, frames, prepare=_unbatch if case.unbatched else None)
-    keep = slice(1, None) if len(run.frames) >= 3 else slice(None)
+    keep = slice(1, None) if len(run.tracked) >= 3 else slice(None)
     total = run.stage_array("total")[keep]
     likelihood = run.stage_array("likelihood")[keep]
     part_evals = np.array([e.get("part", 0) for e in run.evaluations], float)[keep]
     scored = score(run)
     return {
         "particles": case.particles, "cameras": case.cameras, "algorithm": case.algorithm,
-        "unbatched": case.unbatched, "frames": len(run.frames), "frames_timed": int(total.size),
+        "unbatched": case.unbatched, "frames": len(run.tracked), "frames_timed": int(total.size),
         "median_ms": round(float(np.median(total)), 3),
         "p95_ms": round(float(np.percentile(total, 95)), 3),
         "stages_ms": {s: _stats(run.stage_array(s)[keep]) for s in TIMING_STAGES},

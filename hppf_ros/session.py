@@ -1,0 +1,249 @@
+# Copyright 2026 hppf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""``TrackSession``: live tracking's state machine around one :class:`~hppf_ros.tracker.Tracker`.
+
+The tracker only knows "initialise at a pose" and "step". Everything that decides *when*
+to do which lives here, once, for every caller (the node, ``hppf track``, the benchmarks,
+the demo and the tests, through :func:`hppf_ros.pipeline.run`):
+
+``waiting``
+    no frame set tracked yet; each frame set looks for an initial pose (below). Without
+    one the frame set is skipped and counted (``initial_pose.missing``).
+``tracking``
+    every frame set steps the filter.
+``lost``
+    the tracker flagged the last estimate lost (its confidence stayed below
+    ``filter.lost_confidence`` for ``filter.lost_frames`` frame sets). With ``reacquire``
+    the body's id is retired (REP-155: a re-acquired body is a new body) and the next frame
+    set goes to ``reacquiring``; without it (offline evaluation, where a re-start at the
+    ground truth would hide the failure) the filter keeps stepping and the session stays
+    ``tracking`` with the estimates still flagged.
+``reacquiring``
+    like ``waiting``, after a loss or a restart: the same shape and background models,
+    a new body id.
+
+A frame set whose stamp lies before the last one is a new sequence (a looping replay, a
+restarted bag): one clean re-initialisation (``restarts`` counts it), never a string of
+track losses from stepping a filter across a jump in time.
+
+Initial poses (``init_source``): ``ground_truth`` uses only the frame set's own ground
+truth (a bag's ``/ground_truth/joints``, or the node's topic matched by stamp);
+``pose`` only the pose given with :meth:`TrackSession.set_initial_pose`; ``auto`` the
+ground truth when the frame set has it, else the given pose.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import uuid
+from collections import Counter
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from hppf_ros.config import TrackerConfig
+from hppf_ros.errors import HppfError
+from hppf_ros.estimate import Estimate
+from hppf_ros.frame import FrameSet
+from hppf_ros.tracker import Tracker
+
+STATES = ("waiting", "tracking", "lost", "reacquiring")
+INIT_SOURCES = ("auto", "ground_truth", "pose")
+_BODY_ID = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+
+
+class SessionError(HppfError):
+    """A session set up with values it cannot use (the message names the option)."""
+
+
+def new_body_id() -> str:
+    """A REP-155 body id: 5 hex digits of a uuid4 (not from the filter's random generator).
+
+    A ROS name token must not start with a digit, so ids starting with one are skipped.
+    """
+    while True:
+        token = uuid.uuid4().hex[:5]
+        if token[0].isalpha():
+            return token
+
+
+def check_body_id(body_id: str) -> str:
+    """``body_id`` if it can be a ROS name token (``/humans/bodies/<id>/...``)."""
+    if not _BODY_ID.match(body_id):
+        raise SessionError(f"body_id: {body_id!r} is not a ROS name token (a letter, then "
+                           f"letters, digits or '_')")
+    return body_id
+
+
+@dataclasses.dataclass
+class SessionCounters:
+    """What ``/diagnostics`` and the summaries report about a session."""
+
+    processed: int = 0
+    initialisations: int = 0
+    track_losses: int = 0
+    restarts: int = 0
+    skipped: Counter[str] = dataclasses.field(default_factory=Counter)
+
+
+@dataclasses.dataclass
+class Step:
+    """The outcome of one frame set.
+
+    ``event``: ``initialised`` (the estimate is the initial pose, fitted), ``tracked`` (a
+    filter step) or ``skipped`` (no estimate; ``reason`` names the counter it went to).
+    ``body_id`` is the body the estimate belongs to; ``new_body`` marks the first estimate
+    of a body id (a consumer clears what it drew of the previous one).
+    """
+
+    frame_set: FrameSet
+    event: str
+    estimate: Estimate | None = None
+    body_id: str = ""
+    new_body: bool = False
+    source: str = ""
+    reason: str = ""
+
+    @property
+    def scored(self) -> bool:
+        """Whether the estimate is the filter's (an initialisation is the given pose)."""
+        return self.event == "tracked"
+
+
+class TrackSession:
+    """Waiting, tracking, lost, re-acquiring: feed frame sets to :meth:`process`.
+
+    ``config``/``apm`` build the :class:`Tracker`. ``body_id`` fixes the first body's id
+    (later bodies get fresh ones); ``new_id`` makes ids (injectable for reproducible
+    output). ``reacquire``: re-initialise after a loss (the node) or keep stepping
+    (evaluations).
+    """
+
+    def __init__(self, config: TrackerConfig | None = None, *, apm: Any = None,
+                 init_source: str = "auto", reacquire: bool = True,
+                 body_id: str | None = None,
+                 new_id: Callable[[], str] = new_body_id) -> None:
+        if init_source not in INIT_SOURCES:
+            raise SessionError(f"init source: expected one of {INIT_SOURCES}, "
+                               f"got {init_source!r}")
+        self.tracker = Tracker(config, apm=apm)
+        self.init_source = init_source
+        self.reacquire = reacquire
+        self._new_id = new_id
+        self.body_id = check_body_id(body_id) if body_id else new_id()
+        self.state = "waiting"
+        self.counters = SessionCounters()
+        self.last_estimate: Estimate | None = None
+        self._initial_pose: tuple[np.ndarray, str] | None = None
+        self._last_stamp: int | None = None
+        self._new_body = True
+        self._was_lost = False
+        self.background_frames: dict[str, int] = {}
+
+    @property
+    def config(self) -> TrackerConfig:
+        """The tracker's configuration."""
+        return self.tracker.config
+
+    # -- inputs besides frame sets ------------------------------------------------------
+
+    def set_background(self, camera: str, frames: Any) -> None:
+        """Empty-room frames of ``camera``: its Gaussian background model from the next start.
+
+        Handed to the tracker at once; a running track keeps its models until it
+        re-initialises (a model swapped mid-track would change what the filter weighs).
+        """
+        self.tracker.set_background(camera, frames)
+        self.background_frames[camera] = len(frames)
+
+    def background_model(self, camera: str) -> str:
+        """``gaussian (N frames)`` or ``adaptive``: what ``camera`` is tracked with."""
+        n = self.background_frames.get(camera)
+        return "adaptive" if n is None else f"gaussian ({n} frames)"
+
+    def set_initial_pose(self, pose: np.ndarray, source: str) -> None:
+        """The pose to start (and re-start) at when the frame set has no ground truth.
+
+        ``pose``: 15 joints ``(15, 3)`` m or 24 parameters; ``source`` names where it came
+        from (logged and reported with the initialisation).
+        """
+        self._initial_pose = (np.asarray(pose, dtype=float), source)
+
+    @property
+    def needs_pose(self) -> bool:
+        """Whether the next frame set (re)initialises."""
+        return self.state in ("waiting", "reacquiring", "lost")
+
+    def count_skip(self, kind: str) -> int:
+        """Count a frame set skipped before it reached the session; the new count."""
+        self.counters.skipped[kind] += 1
+        return self.counters.skipped[kind]
+
+    # -- the state machine ----------------------------------------------------------------
+
+    def _pose_for(self, frame_set: FrameSet) -> tuple[np.ndarray, str] | None:
+        if self.init_source != "pose" and frame_set.ground_truth is not None:
+            return frame_set.ground_truth, "ground truth"
+        if self.init_source != "ground_truth" and self._initial_pose is not None:
+            return self._initial_pose
+        return None
+
+    def _retire_body(self) -> None:
+        self.body_id = self._new_id()
+        self._new_body = True
+
+    def process(self, frame_set: FrameSet) -> Step:
+        """Initialise, step or skip on ``frame_set``; the :class:`Step` says which."""
+        stamp = int(frame_set.stamp_ns)
+        if self._last_stamp is not None and stamp < self._last_stamp:
+            self.counters.restarts += 1
+            if self.state != "waiting":
+                self._retire_body()
+                self.state = "reacquiring"
+        if self.state == "lost" and self.reacquire:
+            self.state = "reacquiring"
+        if self.state in ("waiting", "reacquiring"):
+            found = self._pose_for(frame_set)
+            if found is None:
+                self.count_skip("initial_pose.missing")
+                return Step(frame_set, "skipped", body_id=self.body_id,
+                            reason="initial_pose.missing")
+            pose, source = found
+            if self.tracker.shape is None:
+                estimate = self.tracker.initialise(frame_set, pose)
+            else:
+                estimate = self.tracker.reinitialise(frame_set, pose)
+            self.counters.initialisations += 1
+            event = "initialised"
+        else:
+            estimate = self.tracker.step(frame_set)
+            source, event = "", "tracked"
+        self._last_stamp = stamp
+        self.counters.processed += 1
+        self.last_estimate = estimate
+        step = Step(frame_set, event, estimate, self.body_id, self._new_body, source)
+        self._new_body = False
+        self.state = "tracking"
+        if estimate.lost and event == "tracked":
+            if not self._was_lost:
+                self.counters.track_losses += 1
+            if self.reacquire:
+                self.state = "lost"
+                self._retire_body()
+        self._was_lost = estimate.lost and not self.reacquire
+        return step
