@@ -46,6 +46,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 
 from hppf_ros.data.bag.codec import TYPESTORE, build, serialize
 from hppf_ros.data.bag.errors import BagError
+from hppf_ros.data.bag.integrity import write_bag_crcs
 from hppf_ros.data.outputs import (
     WRITTEN_BY,
     WRITTEN_BY_KEY,
@@ -115,6 +116,7 @@ class AtomicBagWriter:
         self._writer.close()
         self._writer = None
         built = self._tmpdir / self.path.name
+        write_bag_crcs(built)
         # only with force (checked on entry) can the output exist: replaced once whole
         replace_path(built, self.path, self._tmpdir)
         shutil.rmtree(self._tmpdir)
