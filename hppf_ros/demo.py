@@ -27,6 +27,9 @@
 5. the estimates are scored against the bag's ground truth (HumanEva metric, per joint
    group) and a report folder is written: ``demo.md`` with the numbers, ``demo.json``,
    ``error_over_time.png``, ``overlay_<cam>.png`` for every camera, ``skeleton_3d.png``.
+   The folder is checked before step 1 and built under a temporary name, so it appears
+   whole or not at all; an existing one is replaced only with ``force`` and only if a
+   demo wrote it (``hppf_ros.data.outputs``).
 
 Frames per second are estimates received per second of wall time between the first and
 the last tracked estimate: with lockstep this is the node's throughput including DDS
@@ -36,7 +39,6 @@ transport, not the bench's per-frame median (``hppf bench speed``).
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import shutil
 import signal
@@ -69,7 +71,8 @@ class DemoOptions:
 
     ``timeout_s``: limit for the replay; ``snapshot``: index of the tracked frame whose
     overlays are saved (None: the middle one); ``keep_bag``: keep the converted bag in the
-    report folder instead of a temporary one.
+    report folder instead of a temporary one; ``force``: replace an existing report folder
+    (one a demo wrote).
     """
 
     report_dir: Path = Path("report")
@@ -78,6 +81,7 @@ class DemoOptions:
     snapshot: int | None = None
     keep_bag: bool = False
     cache_dir: Path | None = None
+    force: bool = False
 
 
 def console_script(name: str) -> list[str]:
@@ -266,6 +270,7 @@ def write_report(folder: Path, summary: dict[str, Any], gt: dict[int, np.ndarray
     """``demo.md``, ``demo.json`` and the PNGs into ``folder``; returns the files."""
     from hppf_ros.bench import report
     from hppf_ros.bench.machine import describe
+    from hppf_ros.data.outputs import atomic_write_json, atomic_write_text, markdown
 
     folder.mkdir(parents=True, exist_ok=True)
     files = []
@@ -309,14 +314,26 @@ def write_report(folder: Path, summary: dict[str, Any], gt: dict[int, np.ndarray
         *[f"![{p.stem}]({p.name})" for p in snaps],
         "", "## 3D skeleton", "", "![skeleton](skeleton_3d.png)", "",
     ]
-    (folder / "demo.md").write_text("\n".join(md), encoding="utf-8")
-    doc = {"summary": summary, "facts": facts}
-    (folder / "demo.json").write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+    atomic_write_text(folder / "demo.md", markdown("\n".join(md)))
+    atomic_write_json(folder / "demo.json", {"summary": summary, "facts": facts})
     return [folder / "demo.md", folder / "demo.json", *files]
 
 
 def run_demo(options: DemoOptions, log: Callable[[str], None] = print) -> dict[str, Any]:
     """The whole pipeline; returns the summary (also written into the report folder)."""
+    from hppf_ros.data.outputs import AtomicDirectory
+
+    final = Path(options.report_dir)
+    with AtomicDirectory(final, force=options.force, what="--report") as folder:
+        result = _run_demo(options, folder, log)
+    result["files"] = [str(final / Path(f).relative_to(folder)) for f in result["files"]]
+    log(f"report: {', '.join(result['files'])}")
+    return result
+
+
+def _run_demo(options: DemoOptions, folder: Path,
+              log: Callable[[str], None]) -> dict[str, Any]:
+    """:func:`run_demo` with the report (and a kept bag) going into ``folder``."""
     from hppf_ros.bench.machine import machine_info
     from hppf_ros.data.bag.reader import BagReader
     from hppf_ros.data.synth.cache import DEFAULT_CLIP, default_sequence
@@ -324,8 +341,6 @@ def run_demo(options: DemoOptions, log: Callable[[str], None] = print) -> dict[s
     t0 = time.monotonic()
     root = default_sequence(options.cache_dir)
     log(f"sequence: {root} ({time.monotonic() - t0:.1f} s, rendered or cached)")
-    folder = Path(options.report_dir)
-    folder.mkdir(parents=True, exist_ok=True)
     tmp = None if options.keep_bag else tempfile.TemporaryDirectory(prefix="hppf-demo-")
     bag = (folder if tmp is None else Path(tmp.name)) / "demo_bag"
     try:
@@ -355,7 +370,6 @@ def run_demo(options: DemoOptions, log: Callable[[str], None] = print) -> dict[s
         log(f"no overlay received from {missing} for stamp {snapshot_stamp}")
     files = write_report(folder, summary, gt, recorder.joints, recorder.overlays,
                          snapshot_stamp, facts)
-    log(f"report: {', '.join(str(f) for f in files)}")
     return {"summary": summary, "facts": facts, "files": [str(f) for f in files]}
 
 

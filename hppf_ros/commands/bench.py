@@ -26,7 +26,6 @@ See ``hppf_ros.bench.speed`` and ``hppf_ros.bench.accuracy`` for what is measure
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -45,6 +44,19 @@ def _int_list(text: str) -> list[int]:
 
 def _str_list(text: str) -> list[str]:
     return [v.strip() for v in text.split(",") if v.strip()]
+
+
+_FORCE_HELP = "replace existing outputs (only ones hppf_ros wrote)"
+
+
+def _check_outputs(args: argparse.Namespace, options: tuple[str, ...]) -> None:
+    """Refuse unsafe ``--json`` / ``--markdown`` / ``--report`` paths before the bench runs."""
+    from hppf_ros.data.outputs import check_output
+
+    for option in options:
+        path = getattr(args, option)
+        if path is not None:
+            check_output(path, force=args.force, what=f"--{option}")
 
 
 def register(subparsers: Any) -> None:
@@ -70,6 +82,7 @@ def register(subparsers: Any) -> None:
                    help="no subprocess per configuration (peak memory is then cumulative)")
     s.add_argument("--json", type=Path, default=None, help="write the results here")
     s.add_argument("--markdown", type=Path, default=None, help="write a Markdown table here")
+    s.add_argument("--force", action="store_true", help=_FORCE_HELP)
     s.set_defaults(func=run_speed)
 
     a = sub.add_parser("accuracy", help="the paper's experiments on synthetic sequences")
@@ -86,12 +99,14 @@ def register(subparsers: Any) -> None:
     a.add_argument("--json", type=Path, default=None, help="write the results here")
     a.add_argument("--report", type=Path, default=None,
                    help="write Markdown tables and PNG plots into this folder")
+    a.add_argument("--force", action="store_true", help=_FORCE_HELP)
     a.set_defaults(func=run_accuracy)
 
 
 def run_speed(args: argparse.Namespace) -> int:
     """Run the speed bench, print the table, write JSON/Markdown."""
     from hppf_ros.bench import report, speed
+    from hppf_ros.data.outputs import atomic_write_json, atomic_write_text, markdown
     from hppf_ros.filters import ALGORITHMS
 
     bad = [a for a in args.algorithm if a not in ALGORITHMS]
@@ -99,6 +114,7 @@ def run_speed(args: argparse.Namespace) -> int:
         print(f"hppf bench speed: error: algorithms must be in {ALGORITHMS} and --frames "
               f">= 1 (got {args.algorithm}, {args.frames})", file=sys.stderr)
         return 2
+    _check_outputs(args, ("json", "markdown"))
     result = speed.run_speed(args.particles, args.cameras, args.algorithm, args.frames,
                              baseline_frames=args.baseline_frames,
                              with_baseline=not args.no_baseline,
@@ -109,9 +125,9 @@ def run_speed(args: argparse.Namespace) -> int:
         print(f"target {name}: {t['measured']} vs {t['target']}: "
               f"{'not measured' if t['met'] is None else ('met' if t['met'] else 'NOT met')}")
     if args.json:
-        args.json.write_text(json.dumps(result, indent=1) + "\n")
+        atomic_write_json(args.json, result)
     if args.markdown:
-        args.markdown.write_text(report.speed_markdown(result))
+        atomic_write_text(args.markdown, markdown(report.speed_markdown(result)))
     return 0
 
 
@@ -119,6 +135,7 @@ def run_accuracy(args: argparse.Namespace) -> int:
     """Run (or resume) the accuracy bench; print the goals; write JSON and the report."""
     from hppf_ros.bench import accuracy
     from hppf_ros.bench.report import pm
+    from hppf_ros.data.outputs import AtomicDirectory, atomic_write_json
 
     plan = accuracy.quick_plan() if args.quick else accuracy.full_plan(args.seeds, args.frames)
     if args.only:
@@ -128,6 +145,7 @@ def run_accuracy(args: argparse.Namespace) -> int:
                   f"expected {list(plan.experiments)}", file=sys.stderr)
             return 2
         plan.experiments = {k: v for k, v in plan.experiments.items() if k in args.only}
+    _check_outputs(args, ("json", "report"))
     result = accuracy.run_accuracy(plan, args.out, jobs=max(1, args.jobs),
                                    log=lambda m: print(m, file=sys.stderr, flush=True))
     for c in result["aggregate"]:
@@ -140,9 +158,10 @@ def run_accuracy(args: argparse.Namespace) -> int:
         print(f"goal: {g['goal']}: {g['reached']} (target {g['target']}) "
               f"{'met' if g['met'] else 'NOT met, gap ' + str(g['gap'])}")
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(result, indent=1) + "\n")
+        atomic_write_json(args.json, result)
     if args.report:
-        for path in accuracy.write_report(result, args.report):
-            print(f"wrote {path}", file=sys.stderr)
+        with AtomicDirectory(args.report, force=args.force) as folder:
+            files = accuracy.write_report(result, folder)
+        for path in files:
+            print(f"wrote {args.report / path.relative_to(folder)}", file=sys.stderr)
     return 0

@@ -43,22 +43,19 @@ def register(subparsers: Any) -> None:
                    help="give up the replay after this many seconds (default 600)")
     p.add_argument("--keep-bag", action="store_true",
                    help="keep the converted bag in the report folder")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing report folder (only one hppf demo wrote)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the demo; exit code 1 with the failing stage named on stderr."""
+    """Run the demo; a failing stage is a ``DemoError`` naming it (reported by the cli)."""
     from hppf_ros.demo import DemoError, DemoOptions, run_demo, summary_text
 
     if args.frames is not None and args.frames < 1:
-        print("hppf demo: error: --frames must be >= 1", file=sys.stderr)
-        return 2
+        raise DemoError("--frames must be >= 1")
     options = DemoOptions(report_dir=args.report, frames=args.frames, timeout_s=args.timeout,
-                          keep_bag=args.keep_bag)
-    try:
-        result = run_demo(options, log=lambda m: print(m, file=sys.stderr, flush=True))
-    except DemoError as err:
-        print(f"hppf demo: error: {err}", file=sys.stderr)
-        return 1
+                          keep_bag=args.keep_bag, force=args.force)
+    result = run_demo(options, log=lambda m: print(m, file=sys.stderr, flush=True))
     print(summary_text(result))
     return 0

@@ -23,8 +23,6 @@ indices, fps) that trains the motion model and initialises tracking.
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -62,32 +60,38 @@ def register(subparsers: Any) -> None:
                    help="shipped clip name (cmu_07_01_walk, 07_01) or a clip npz path")
     p.add_argument("--rate", type=float, default=20.0,
                    help="fitting rate in Hz (default 20; 0 = every mocap sample)")
-    p.add_argument("--out", default=None, help="write the fitted sequence to this npz")
-    p.add_argument("--json", default=None, help="write the error table as JSON here")
+    p.add_argument("--out", type=Path, default=None,
+                   help="write the fitted sequence to this npz")
+    p.add_argument("--json", type=Path, default=None, help="write the error table as JSON here")
+    p.add_argument("--force", action="store_true",
+                   help="replace existing --out / --json files (only ones hppf_ros wrote)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Fit, print the table, save; exit code 1 with a message on a bad clip or rate."""
-    from hppf_ros.data.clips import ClipError
+    """Fit, print the table, save (outputs are checked before the fit)."""
+    from hppf_ros.data.outputs import atomic_file, atomic_write_json, check_output
     from hppf_ros.model.fit import FitError
 
     if args.rate < 0:
-        print(f"fit-mocap: --rate must be >= 0 Hz, got {args.rate}", file=sys.stderr)
-        return 1
-    try:
-        fitted = fit_clip(args.clip, args.rate or None)
-    except (ClipError, FitError) as exc:
-        print(f"fit-mocap: {exc}", file=sys.stderr)
-        return 1
+        raise FitError(f"--rate must be >= 0 Hz, got {args.rate}")
+    out = args.out
+    if out is not None and out.suffix != ".npz":  # numpy.savez would append it
+        out = out.with_name(out.name + ".npz")
+    for path, what in ((out, "--out"), (args.json, "--json")):
+        if path is not None:
+            check_output(path, force=args.force, what=what)
+    fitted = fit_clip(args.clip, args.rate or None)
     print(error_table(fitted))
-    if args.out:
-        fitted.save(args.out)
-        print(f"wrote {args.out}")
-    if args.json:
-        Path(args.json).write_text(json.dumps({
+    if out is not None:
+        with atomic_file(out) as tmp:
+            fitted.save(tmp)
+        print(f"wrote {out}")
+    if args.json is not None:
+        atomic_write_json(args.json, {
             "clip": fitted.name, "fps": fitted.fps, "frames": fitted.n_frames,
             "mean_error_mm": fitted.mean_error_mm,
             "joint_error_mm": fitted.joint_errors_mm(),
-        }, indent=2) + "\n")
+        }, indent=2)
+        print(f"wrote {args.json}")
     return 0

@@ -28,9 +28,6 @@ import logging
 import sys
 from typing import Any
 
-from hppf_ros.data.bag.errors import BagError
-from hppf_ros.data.humaneva.errors import HumanEvaError
-
 
 def register(subparsers: Any) -> None:
     """Add the ``humaneva2bag`` subcommand."""
@@ -48,12 +45,13 @@ def register(subparsers: Any) -> None:
                    help="keep every STEP-th 60 Hz frame (default 3 = 20 frame sets/s)")
     p.add_argument("--cameras", default=None,
                    help="comma-separated cameras, e.g. C1,C2 (default: all of the sequence)")
-    p.add_argument("--frames", default=None, metavar="A:B",
+    p.add_argument("--frames", type=_frame_range, default=(None, None), metavar="A:B",
                    help="inclusive synchronised frame ids, A: or :B allowed (default: all)")
     p.add_argument("--background-frames", type=_frame_count, default=10, metavar="N",
                    help="background frames per camera on /<cam>/background: N (default 10), "
                         "'all', or 0 for none")
-    p.add_argument("--force", action="store_true", help="replace an existing --out bag")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing --out bag (only a bag hppf_ros wrote)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=run)
 
@@ -72,25 +70,33 @@ def _frame_count(text: str) -> int | None:
     return n
 
 
+def _frame_range(text: str) -> tuple[int | None, int | None]:
+    """``--frames A:B``: the inclusive frame ids (None for an open end)."""
+    from hppf_ros.data.bag.humaneva2bag import parse_frame_range
+
+    try:
+        return parse_frame_range(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def run(args: argparse.Namespace) -> int:
-    """Convert; exit code 0 on success, 1 on a data or bag error (message on stderr)."""
+    """Convert; exit code 0 on success (errors are reported by ``hppf_ros.cli``)."""
     # Heavy imports here, so `hppf --help` stays fast.
-    from hppf_ros.data.bag.humaneva2bag import convert_sequence, parse_frame_range
+    from hppf_ros.data.bag.humaneva2bag import convert_sequence
     from hppf_ros.data.humaneva.sequence import HumanEvaSequence
+    from hppf_ros.data.outputs import check_output
 
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s: %(message)s")
+    check_output(args.out, inputs=[args.root], force=args.force)
     cameras = [c.strip() for c in args.cameras.split(",") if c.strip()] if args.cameras else None
-    try:
-        first, last = parse_frame_range(args.frames) if args.frames else (None, None)
-        sequence = HumanEvaSequence(args.root, args.subject, args.action, args.trial,
-                                    cameras=cameras)
-        report = convert_sequence(sequence, args.out, storage=args.storage, step=args.step,
-                                  first=first, last=last, force=args.force,
-                                  progress=not args.no_progress,
-                                  background_frames=args.background_frames)
-    except (HumanEvaError, BagError, ValueError, OSError) as err:
-        print(f"hppf humaneva2bag: error: {err}", file=sys.stderr)
-        return 1
+    first, last = args.frames
+    sequence = HumanEvaSequence(args.root, args.subject, args.action, args.trial,
+                                cameras=cameras)
+    report = convert_sequence(sequence, args.out, storage=args.storage, step=args.step,
+                              first=first, last=last, force=args.force,
+                              progress=not args.no_progress,
+                              background_frames=args.background_frames)
     written = report.frames_written
     print(f"{report.path}: {len(written)} frame sets (frames {written[0]}..{written[-1]}, "
           f"step {args.step}), {report.ground_truth_frames} with ground truth, "

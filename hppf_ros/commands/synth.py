@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -49,31 +48,36 @@ def register(subparsers: Any) -> None:
     p.add_argument("--width", type=int, default=656, help="image width, px (default 656)")
     p.add_argument("--height", type=int, default=490, help="image height, px (default 490)")
     p.add_argument("--force", action="store_true",
-                   help="replace an existing <out>/<subject> once the new one is complete")
+                   help="replace an existing <out>/<subject> once the new one is complete "
+                        "(only one hppf synth wrote)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Render and write the sequence; prints where it went and how long it took."""
+    """Render and write the sequence; prints where it went and how long it took.
+
+    The subject folder is marked as ours (``hppf_ros.data.outputs``) so that a later
+    ``--force`` may replace it, and only it.
+    """
     import numpy as np
 
-    from hppf_ros.data.clips import ClipError, load_clip
-    from hppf_ros.data.synth.rig import RigError, RigSpec
-    from hppf_ros.data.synth.writer import SynthError, SynthParams, write_sequence
+    from hppf_ros.data.clips import load_clip
+    from hppf_ros.data.outputs import check_output, mark_directory
+    from hppf_ros.data.synth.rig import RigSpec
+    from hppf_ros.data.synth.writer import SynthParams, write_sequence
 
-    try:
-        clip = load_clip(args.clip)
-        params = SynthParams(
-            subject=args.subject, action=args.action, trial=args.trial,
-            start_s=args.start, seconds=args.seconds,
-            rig=dataclasses.replace(RigSpec(), n_cameras=args.cameras, width=args.width,
-                                    height=args.height),
-        )
-        result = write_sequence(clip, args.out, params, np.random.default_rng(args.seed),
-                                force=args.force, progress=lambda m: print(m, flush=True))
-    except (ClipError, SynthError, RigError) as exc:
-        print(f"hppf synth: {exc}", file=sys.stderr)
-        return 1
+    # the data set root may be new (it is created); the subject folder is the output
+    check_output(args.out / args.subject if args.out.is_dir() else args.out, force=args.force)
+    clip = load_clip(args.clip)
+    params = SynthParams(
+        subject=args.subject, action=args.action, trial=args.trial,
+        start_s=args.start, seconds=args.seconds,
+        rig=dataclasses.replace(RigSpec(), n_cameras=args.cameras, width=args.width,
+                                height=args.height),
+    )
+    result = write_sequence(clip, args.out, params, np.random.default_rng(args.seed),
+                            force=args.force, progress=lambda m: print(m, flush=True))
+    mark_directory(result.subject_dir)
     print(f"wrote {result.subject_dir}: {result.n_frames} frames x {len(result.cameras)} "
           f"cameras, camera radius {result.radius_m:.2f} m, {result.render_seconds:.1f} s")
     return 0

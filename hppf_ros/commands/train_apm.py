@@ -27,7 +27,6 @@ Clips are clip npz files (``resources/mocap/README.md`` format) or shipped clip 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -56,18 +55,19 @@ def register(subparsers: Any) -> None:
                    help="tracking rate the clips are sampled at, Hz (default 20)")
     p.add_argument("--pca", type=float, default=0.999,
                    help="PCA: fraction of variance kept (< 1) or component count (>= 1)")
-    p.add_argument("--force", action="store_true", help="replace an existing --out file")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing --out model (only one hppf_ros wrote)")
     p.set_defaults(func=run)
 
 
 def clip_paths(clips: Sequence[str] | None, shipped: bool) -> list[Path]:
     """Resolve ``--clips`` / ``--shipped`` into clip files (errors name the clip)."""
-    from hppf_ros.data.clips import resolve_clip, shipped_clips
+    from hppf_ros.data.clips import ClipError, resolve_clip, shipped_clips
 
     if shipped:
         paths = shipped_clips()
         if not paths:
-            raise FileNotFoundError("no shipped clips found in hppf_ros/resources/mocap")
+            raise ClipError("no shipped clips found in hppf_ros/resources/mocap")
         return paths
     return [resolve_clip(c) for c in clips or []]
 
@@ -114,23 +114,13 @@ def train(paths: Sequence[Path], clusters: int, length: int, seed: int, rate_hz:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Train and save; exit code 0 on success, 1 on a data error (message on stderr)."""
-    from hppf_ros.data.clips import ClipError
-    from hppf_ros.model.fit import FitError
-    from hppf_ros.motion.stats import APMError
+    """Train and save (the model file is written atomically by ``motion.io``)."""
+    from hppf_ros.data.outputs import check_output
 
-    out = Path(args.out)
-    if out.exists() and not args.force:
-        print(f"hppf train-apm: error: {out} exists (use --force to replace it)",
-              file=sys.stderr)
-        return 1
+    out = check_output(args.out, force=args.force)
     pca: int | float = int(args.pca) if args.pca >= 1 else float(args.pca)
-    try:
-        paths = clip_paths(args.clips, args.shipped)
-        model = train(paths, args.clusters, args.length, args.seed, args.rate, pca)
-        model.save(out)
-    except (ClipError, FitError, APMError, OSError, KeyError) as err:
-        print(f"hppf train-apm: error: {err}", file=sys.stderr)
-        return 1
+    paths = clip_paths(args.clips, args.shipped)
+    model = train(paths, args.clusters, args.length, args.seed, args.rate, pca)
+    model.save(out)
     print(f"wrote {out} ({out.stat().st_size / 1e6:.2f} MB)")
     return 0

@@ -29,11 +29,12 @@ user's (its files were deleted), an unwritable ``--json`` path found only after 
   documents a top-level ``"written_by": "hppf_ros"`` key (:func:`mark`), Markdown files a
   last line :data:`MARKDOWN_MARKER`; action primitive models are recognised by their own
   ``format`` key and fitted sequences by their keys;
-* writes are atomic: :func:`atomic_write_text` / :func:`atomic_write_json` (a temporary
-  file in the same directory, then ``os.replace``) and :class:`AtomicDirectory` (a hidden
-  temporary sibling directory, renamed into place; an existing output is removed only
-  after the new one is complete). On any exception, KeyboardInterrupt and the ``hppf``
-  SIGTERM exception included, the temporary file or directory is removed.
+* writes are atomic: :func:`atomic_file`, :func:`atomic_write_text` and
+  :func:`atomic_write_json` (a temporary file in the same directory, then ``os.replace``)
+  and :class:`AtomicDirectory` (a hidden temporary sibling directory, renamed into place;
+  an existing output is removed only after the new one is complete). On any exception,
+  KeyboardInterrupt and the ``hppf`` SIGTERM exception included, the temporary file or
+  directory is removed.
 """
 
 from __future__ import annotations
@@ -43,7 +44,8 @@ import os
 import shutil
 import tempfile
 import zipfile
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -123,6 +125,11 @@ def written_by_us(path: PathLike) -> bool:
     return False
 
 
+def mark_directory(path: PathLike) -> None:
+    """Add :data:`DIR_MARKER` to a directory written by this package by other means."""
+    (Path(path) / DIR_MARKER).write_text(f"{WRITTEN_BY}\n", encoding="utf-8")
+
+
 # ---- the check before the work -----------------------------------------------------
 
 
@@ -172,25 +179,32 @@ def check_output(path: PathLike, *, inputs: Iterable[PathLike] = (), force: bool
 # ---- atomic writes -----------------------------------------------------------------
 
 
-def atomic_write_text(path: PathLike, text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` via a temporary sibling and ``os.replace``.
+@contextmanager
+def atomic_file(path: PathLike) -> Iterator[Path]:
+    """A temporary sibling of ``path`` to write, which then replaces ``path`` at once.
 
-    Readers see the old content or the new one, never half a file; on any exception the
-    temporary file is removed and an existing ``path`` is untouched.
+    ``tmp`` is a new empty file in ``path``'s directory with the same suffix (writers such
+    as ``numpy.savez`` append one otherwise). Readers see the old content or the new one,
+    never half a file; on any exception ``tmp`` is removed and ``path`` is untouched.
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial",
-                               dir=path.absolute().parent)
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.partial-", suffix=path.suffix,
+                                dir=path.absolute().parent)
+    os.close(fd)
+    tmp = Path(name)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
+        yield tmp
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
-    return path
+
+
+def atomic_write_text(path: PathLike, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` through :func:`atomic_file`; returns ``path``."""
+    with atomic_file(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return Path(path)
 
 
 def atomic_write_json(path: PathLike, doc: dict[str, Any], indent: int = 1) -> Path:
@@ -246,7 +260,7 @@ class AtomicDirectory:
         try:
             if exc_type is None:
                 built = scratch / self.path.name
-                (built / DIR_MARKER).write_text(f"{WRITTEN_BY}\n", encoding="utf-8")
+                mark_directory(built)
                 replace_path(built, self.path, scratch)
         finally:
             shutil.rmtree(scratch, ignore_errors=True)
