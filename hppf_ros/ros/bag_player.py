@@ -67,7 +67,13 @@ from typing import Any
 from hppf_ros.data.bag import topics as tp
 from hppf_ros.data.bag.codec import deserialize, serialize
 from hppf_ros.errors import HppfError
-from hppf_ros.ros.shutdown import ShutdownRequest, Spinner, ros_session
+from hppf_ros.ros.shutdown import (
+    ShutdownRequest,
+    Spinner,
+    program_args,
+    refuse,
+    ros_session,
+)
 
 DEFAULT_CLOCK_HZ = 40.0
 DEFAULT_LOCKSTEP_TOPIC = "/hppf_tracker/joints"
@@ -497,26 +503,20 @@ class BagPlayer:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Console entry point ``bag_player``: 0 at the end or on SIGINT/SIGTERM, 2 on a bad bag."""
-    from rclpy.utilities import remove_ros_args
-
     argv = list(sys.argv if argv is None else argv)
-    args = _parse_args(remove_ros_args(argv)[1:])
     try:
+        args = _parse_args(program_args(argv)[1:])
         source = BagSource(args.bag, args.topics, args.exclude_topics,
                            skip_clock=args.clock is not None)
+        with contextlib.closing(source), ros_session(argv) as stop:
+            player = BagPlayer(source, args, stop)
+            try:
+                with Spinner([player.node], stop):
+                    player.play()
+            finally:
+                player.node.destroy_node()
     except HppfError as err:
-        print(f"bag_player: error: {err}", file=sys.stderr)
-        return 2
-    with contextlib.closing(source), ros_session(argv) as stop:
-        player = BagPlayer(source, args, stop)
-        try:
-            with Spinner([player.node], stop):
-                player.play()
-        except HppfError as err:
-            print(f"bag_player: error: {err}", file=sys.stderr)
-            return 2
-        finally:
-            player.node.destroy_node()
+        return refuse("bag_player", err)
     return 0
 
 

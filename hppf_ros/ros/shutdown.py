@@ -28,6 +28,9 @@ more callbacks), let the program's own threads finish their current step, destro
 (their timers, publishers and subscriptions), and only then shut the context down. A second
 signal while that runs ends the process at once (the default action of the signal), for a
 shutdown that hangs.
+
+A user error (a bad bag, parameter or ``--ros-args`` file) ends either executable with one
+line on stderr and exit status 2 (:func:`refuse`), the package's convention.
 """
 
 from __future__ import annotations
@@ -35,10 +38,13 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Iterator, Sequence
 from typing import Any
+
+from hppf_ros.errors import HppfError
 
 #: The signals that ask for an orderly shutdown (Ctrl-C, and what ``ros2 launch`` sends).
 SHUTDOWN_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -46,6 +52,39 @@ SHUTDOWN_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 POLL_S = 0.05
 #: Longest wait for the executor's last callback when stopping it [s].
 EXECUTOR_STOP_TIMEOUT_S = 5.0
+
+
+#: Exit status of a run refused because of the user's input.
+USER_ERROR_STATUS = 2
+
+
+class RosArgumentsError(HppfError):
+    """rcl refused the ``--ros-args`` part of the command line (e.g. a missing params file)."""
+
+
+def refuse(program: str, err: BaseException) -> int:
+    """Print ``<program>: error: <err>`` on stderr; returns the exit status 2."""
+    print(f"{program}: error: {err}", file=sys.stderr)
+    return USER_ERROR_STATUS
+
+
+@contextlib.contextmanager
+def _ros_arguments() -> Iterator[None]:
+    """Turn rcl's refusal of the ROS arguments (``RCLError``) into a RosArgumentsError."""
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+
+    try:
+        yield
+    except rclpy_implementation.RCLError as err:
+        raise RosArgumentsError(f"--ros-args: {err}") from err
+
+
+def program_args(argv: Sequence[str]) -> list[str]:
+    """``argv`` without its ROS arguments (rclpy's ``remove_ros_args``), program name kept."""
+    from rclpy.utilities import remove_ros_args
+
+    with _ros_arguments():
+        return remove_ros_args(list(argv))
 
 
 class ShutdownRequest:
@@ -146,7 +185,8 @@ class Spinner:
 def ros_session(args: Sequence[str]) -> Iterator[ShutdownRequest]:
     """``rclpy.init(args)`` with this module's signal handling instead of rclpy's.
 
-    Yields the :class:`ShutdownRequest`; on leaving, shuts the context down (after the
+    Yields the :class:`ShutdownRequest`; raises :class:`RosArgumentsError` when rcl refuses
+    ``args``. On leaving, shuts the context down (after the
     caller destroyed its nodes inside the block) and restores the previous handlers. The
     handlers go in before ``rclpy.init`` so a signal during start-up is not lost either.
     """
@@ -155,7 +195,8 @@ def ros_session(args: Sequence[str]) -> Iterator[ShutdownRequest]:
 
     stop = ShutdownRequest().install()
     try:
-        rclpy.init(args=list(args), signal_handler_options=SignalHandlerOptions.NO)
+        with _ros_arguments():
+            rclpy.init(args=list(args), signal_handler_options=SignalHandlerOptions.NO)
         try:
             yield stop
         finally:

@@ -577,26 +577,30 @@ class TrackerNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Console entry point ``tracker_node``: 0 after SIGINT/SIGTERM, 2 on a bad parameter.
+    """Console entry point ``tracker_node``: 0 after SIGINT/SIGTERM, 2 on a user error.
 
     The shutdown order (``hppf_ros.ros.shutdown``): the signal stops the executor, the worker
     finishes its step, the node is destroyed, then the context shuts down.
     """
-    from hppf_ros.errors import HppfError
-    from hppf_ros.ros.shutdown import Spinner, ros_session
+    from rclpy.exceptions import ParameterException
 
-    with ros_session(sys.argv if argv is None else argv) as stop:
-        try:
-            node = TrackerNode()
-        except (HppfError, ValueError) as err:
-            print(f"tracker_node: error: {err}", file=sys.stderr)
-            return 2
-        try:
-            with Spinner([node], stop):
-                stop.wait()
-        finally:
-            node.stop()
-            node.destroy_node()
+    from hppf_ros.errors import HppfError
+    from hppf_ros.ros.shutdown import Spinner, refuse, ros_session
+
+    try:
+        with ros_session(sys.argv if argv is None else argv) as stop:
+            try:
+                node = TrackerNode()
+            except (ValueError, ParameterException) as err:  # a parameter's value or type
+                return refuse("tracker_node", err)
+            try:
+                with Spinner([node], stop):
+                    stop.wait()
+            finally:
+                node.stop()
+                node.destroy_node()
+    except HppfError as err:  # also from a callback, e.g. bad extrinsics.<cam> parameters
+        return refuse("tracker_node", err)
     return 0
 
 
