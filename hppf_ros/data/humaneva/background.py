@@ -33,6 +33,7 @@ import scipy.io
 
 from hppf_ros.data.humaneva.errors import HumanEvaError
 from hppf_ros.data.humaneva.images import ImageDirectory, VideoFile, open_images
+from hppf_ros.data.humaneva.mocap import read_mat
 
 #: Variance given to pixels that never changed (e.g. saturated), as the toolbox does.
 ZERO_VARIANCE_REPLACEMENT = 1e-3
@@ -133,10 +134,7 @@ def _cell_list(x: object, what: str, path: Path) -> list[np.ndarray]:
 def load_stats(path: str | Path) -> BackgroundStats:
     """Read a toolbox ``Background_(<CAM>).mat`` (``bg_means``, ``bg_vars`` cell arrays)."""
     path = Path(path)
-    try:
-        data = scipy.io.loadmat(str(path))
-    except (ValueError, TypeError, OSError, NotImplementedError) as exc:
-        raise HumanEvaError(f"{path}: not a readable background statistics .mat ({exc})") from exc
+    data = read_mat(path, "background statistics")
     missing = [k for k in ("bg_means", "bg_vars") if k not in data]
     if missing:
         raise HumanEvaError(f"{path}: missing variables {missing} (expected bg_means, bg_vars)")

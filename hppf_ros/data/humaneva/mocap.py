@@ -33,6 +33,8 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import struct
+import zlib
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -172,6 +174,26 @@ def mat_version(path: Path) -> str:
     return "7.3" if version == 0x0200 else "5"
 
 
+#: What SciPy raises on an empty, truncated or corrupt ``.mat`` (MatReadError is an
+#: ``Exception`` only; zlib and struct errors come from cut-off compressed elements).
+_MAT_READ_ERRORS = (scipy.io.matlab.MatReadError, ValueError, TypeError, OSError,
+                    NotImplementedError, EOFError, IndexError, zlib.error, struct.error)
+
+
+def read_mat(path: Path, what: str, **options: Any) -> dict[str, Any]:
+    """``scipy.io.loadmat(path, **options)``; an unreadable file is a :class:`HumanEvaError`.
+
+    ``what`` says what the file should hold (``"mocap"``), for the message.
+    """
+    if path.is_file() and path.stat().st_size == 0:
+        raise HumanEvaError(f"{path}: empty MATLAB {what} file (0 bytes)")
+    try:
+        return scipy.io.loadmat(str(path), **options)
+    except _MAT_READ_ERRORS as exc:
+        raise HumanEvaError(f"{path}: not a readable MATLAB {what} file (truncated or "
+                            f"corrupt: {exc})") from exc
+
+
 def load_mocap(path: str | Path) -> MocapTrial:
     """Read a toolbox mocap ``.mat`` (``Markers`` + ``ParameterGroup`` POINT:LABELS)."""
     path = Path(path)
@@ -183,12 +205,8 @@ def load_mocap(path: str | Path) -> MocapTrial:
             f"reads v5/v7 only); re-save it as v7 in MATLAB or Octave: load it, then "
             f"save(file, '-v7')"
         )
-    try:
-        data = scipy.io.loadmat(
-            str(path), struct_as_record=False, squeeze_me=False, chars_as_strings=True
-        )
-    except (ValueError, TypeError, OSError, NotImplementedError) as exc:
-        raise HumanEvaError(f"{path}: not a readable MATLAB .mat file ({exc})") from exc
+    data = read_mat(path, "mocap", struct_as_record=False, squeeze_me=False,
+                    chars_as_strings=True)
     variables = sorted(k for k in data if not k.startswith("__"))
     if "Markers" not in data:
         raise HumanEvaError(
