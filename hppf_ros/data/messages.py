@@ -37,6 +37,7 @@ from hppf_ros.camera.camera_info import camera_from_info, camera_info_fields
 from hppf_ros.camera.extrinsics import camera_pose_from_transform, camera_to_transform
 from hppf_ros.errors import HppfError
 from hppf_ros.joints import JOINT_NAMES, N_JOINTS
+from hppf_ros.limits import image_size_problem
 
 if TYPE_CHECKING:
     from hppf_ros.camera import Camera
@@ -105,7 +106,8 @@ def _as_bytes(data: Any, topic: str, field: str) -> np.ndarray:
 def image_to_array(msg: Any, topic: str) -> np.ndarray:
     """``(H, W, 3)`` uint8 RGB copy of a sensor_msgs/Image.
 
-    Accepts rgb8, bgr8, rgba8, bgra8, mono8 (and 8UC1/8UC3 as mono/BGR). Rows may be padded
+    Accepts rgb8, bgr8, rgba8, bgra8, mono8 (and 8UC1/8UC3 as mono/BGR), up to the size
+    bounds of ``hppf_ros.limits`` (checked on the header fields first). Rows may be padded
     (``step >= width * channels``); ``data`` must hold exactly ``step * height`` bytes, as the
     message definition requires.
     """
@@ -119,6 +121,9 @@ def image_to_array(msg: Any, topic: str) -> np.ndarray:
         raise MessageError(topic, "height", f"expected > 0, got {height}")
     if width <= 0:
         raise MessageError(topic, "width", f"expected > 0, got {width}")
+    too_big = image_size_problem(width, height)
+    if too_big is not None:  # before any array of that size exists
+        raise MessageError(topic, *too_big)
     channels, rgb_index = _ENCODINGS[encoding]
     row_bytes = width * channels
     if step < row_bytes:
