@@ -130,6 +130,26 @@ def _as_frame_sets(camera: str, background_sets: object) -> list[list[np.ndarray
     return sets
 
 
+def check_background_size(camera: str, background_sets: object, size_hw: tuple[int, int],
+                          source: str) -> None:
+    """Refuse background frames whose size differs from the camera's, before tracking.
+
+    ``size_hw`` is the camera's ``(height, width)`` in pixels, ``source`` where the frames
+    came from (a bag and its ``/<cam>/background`` topic, a HumanEva tree), for the
+    message: a wrong-sized background usually means frames of another camera or a resized
+    copy, and the user needs to know which file to look at.
+    """
+    expected = (int(size_hw[0]), int(size_hw[1]))
+    for i, frames in enumerate(_as_frame_sets(camera, background_sets)):
+        for j, frame in enumerate(frames):
+            got = tuple(int(n) for n in np.shape(frame)[:2])
+            if got != expected:
+                raise ObserveError(
+                    f"camera {camera}: background frames from {source} are {got} (H, W) px "
+                    f"(set {i} frame {j}) but the camera is {expected} (H, W) px"
+                )
+
+
 class GaussianBackground:
     """HumanEva's per-pixel Gaussian mixture background model (see the module docstring).
 
