@@ -56,6 +56,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from hppf_ros.config import TrackerConfig
+from hppf_ros.errors import HppfError
 from hppf_ros.estimate import Estimate
 from hppf_ros.filters import make_filter
 from hppf_ros.filters.base import ALL_PARTS, FILTER_STAGES, ParticleFilter
@@ -75,7 +76,7 @@ HISTORY_LENGTH = 32
 _BONES = np.array(BONES)
 
 
-class TrackerError(RuntimeError):
+class TrackerError(HppfError, RuntimeError):
     """The tracker was used out of order or given frame sets it cannot track."""
 
 

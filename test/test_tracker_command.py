@@ -49,16 +49,19 @@ def test_track_writes_result_bag_and_summary(bag, tmp_path):
                "--json", str(js), "--quiet", "--body-id", "b1"])
     assert rc == 0
     summary = json.loads(js.read_text())
-    assert summary["n_frames"] == 5 and summary["background"] == "recorded"
+    assert summary["frame_sets"] == 5 and summary["background"] == "recorded"
     assert summary["cameras"] == ["C1", "C2", "C3", "C4"]
-    frames = summary["frames"]
-    assert frames[0]["error_3d_mm"] < 15               # the fitted initial pose
-    assert all(f["error_3d_mm"] < 200 for f in frames)
-    assert set(frames[1]["error_2d_px"]) == {"C1", "C2", "C3", "C4"}
+    steps = summary["steps"]
+    assert [s["event"] for s in steps] == ["initialised"] + ["tracked"] * 4
+    assert summary["initialisations"] == 1 and summary["track_losses"] == 0
+    assert summary["frames"] == 4                      # the initial pose is not scored
+    assert all(e < 200 for e in summary["per_frame_3d_mm"])
+    assert set(summary["error_2d_px_per_camera"]) == {"C1", "C2", "C3", "C4"}
     # 30 particles x (10 parts + the level-1 thighs) + the refinement's 34 poses x 10 parts
-    assert frames[1]["evaluations"] == {"part": 700, "body": 64}
-    assert summary["mean_error_3d_mm"] == pytest.approx(
-        np.mean([f["error_3d_mm"] for f in frames[1:]]))
+    assert steps[1]["evaluations"] == {"part": 700, "body": 64}
+    assert summary["evaluations_per_frame"] == {"part": 700, "body": 64}
+    assert summary["error_3d_abs_mm"] == pytest.approx(
+        np.mean(summary["per_frame_3d_mm"]), abs=1e-3)
     assert {"observation", "likelihood", "total"} <= set(summary["mean_timings_ms"])
     with BagReader(bag) as src:
         stamps = sorted({header_stamp_ns(m) for _, _, m in src.messages(["/C1/image_raw"])})

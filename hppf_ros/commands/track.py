@@ -37,19 +37,23 @@ The result bag (written atomically: no partial bag on error or Ctrl-C) has, per 
 stamped with its frame set's stamp: ``/hppf_tracker/joints`` (geometry_msgs/PoseArray, the
 15 HumanEva joints in the world frame, the order of ``hppf_ros.joints.JOINT_NAMES``) and
 ``/humans/bodies/<id>/joint_states`` (sensor_msgs/JointState, REP-155 names, see
-``hppf_ros.rep155``). The JSON summary holds per-frame 3D errors (absolute and relative, mm),
-2D errors per camera (px), their means, the likelihood evaluations and the time per frame
-by stage.
+``hppf_ros.rep155``). The JSON summary holds the run's scores under the names every report
+uses (``hppf_ros.evaluate.scores``: 3D absolute and relative errors in mm, 2D errors per
+camera in px, per frame and as means, the time per stage and the likelihood evaluations),
+the session's counters, and every step (event, body id, confidence, timings).
+
+The bag goes through the same ``TrackSession`` and ``pipeline.run`` as the node and the
+benchmarks; offline the filter keeps stepping after a loss (the loss is reported, not
+hidden by a restart at the ground truth).
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import logging
 import math
-import sys
-from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -180,64 +184,29 @@ def _tree_backgrounds(bag: Any, root: Path | None, cameras: list[str]) -> dict[s
 
 # ------------------------------------------------------------------------------ running
 
-def track(tracker: Any, frame_sets: Iterable[Any], init: np.ndarray | None = None,
-          progress: Any = None) -> Iterator[tuple[Any, Any]]:
-    """Yield ``(frame_set, estimate)``: the first frame set initialises, the rest step."""
-    started = False
-    for fs in frame_sets:
-        if not started:
-            pose = init if init is not None else fs.ground_truth
-            if pose is None:
-                raise TrackCommandError(f"frame set {fs.stamp_ns} (frame {fs.frame}): no ground "
-                                        f"truth to initialise from; pass --init POSE")
-            est = tracker.initialise(fs, pose)
-            started = True
+def summarise(result: Any, session: Any, extra: dict[str, Any]) -> dict[str, Any]:
+    """The JSON summary: the run's scores (``hppf_ros.evaluate.scores``) and every step."""
+    rows = []
+    for step in result.steps:
+        row: dict[str, Any] = {"frame": step.frame_set.frame, "stamp_ns": step.frame_set.stamp_ns,
+                               "event": step.event, "body_id": step.body_id}
+        est = step.estimate
+        if est is None:
+            row["reason"] = step.reason
         else:
-            est = tracker.step(fs)
-        if progress is not None:
-            progress.update(1, note=f"conf {est.confidence:.2f}" + (" LOST" if est.lost else ""))
-        yield fs, est
-
-
-def _mean(values: list[float | None]) -> float | None:
-    vals = [v for v in values if v is not None and math.isfinite(v)]
-    return float(np.mean(vals)) if vals else None
-
-
-def summarise(records: list[dict[str, Any]], cameras: dict[str, Any],
-              extra: dict[str, Any]) -> dict[str, Any]:
-    """The JSON summary of per-frame records (estimate + ground truth)."""
-    from hppf_ros.evaluate import error_2d, error_3d
-
-    frames = []
-    for r in records:
-        est, gt = r["estimate"], r["ground_truth"]
-        row: dict[str, Any] = {"frame": est.frame, "stamp_ns": est.stamp_ns,
-                               "confidence": est.confidence, "lost": est.lost,
-                               "evaluations": est.evaluations, "timings_ms": est.timings_ms,
-                               "action_primitives": est.action_primitives}
-        if gt is not None:
-            row["error_3d_mm"] = error_3d(gt, est.joints15).mean
-            row["error_3d_relative_mm"] = error_3d(gt, est.joints15, relative=True).mean
-            row["error_2d_px"] = {name: error_2d(gt, est.joints15, cam).mean
-                                  for name, cam in cameras.items()}
-        frames.append(row)
-    tracked = [f for f in frames[1:]] or frames   # frame 0 is the initial pose itself
-    stages = sorted({k for f in tracked for k in f["timings_ms"]})
-    errors3 = [f.get("error_3d_mm") for f in tracked]
+            row.update({"confidence": est.confidence, "lost": est.lost,
+                        "evaluations": est.evaluations, "timings_ms": est.timings_ms,
+                        "action_primitives": est.action_primitives})
+        rows.append(row)
+    counters = session.counters
     return {
         **extra,
-        "n_frames": len(frames),
-        "mean_error_3d_mm": _mean(errors3),
-        "max_error_3d_mm": max((e for e in errors3 if e is not None), default=None),
-        "mean_error_3d_relative_mm": _mean([f.get("error_3d_relative_mm") for f in tracked]),
-        "mean_error_2d_px": {c: _mean([f.get("error_2d_px", {}).get(c) for f in tracked])
-                             for c in cameras},
-        "mean_timings_ms": {s: _mean([f["timings_ms"].get(s) for f in tracked]) for s in stages},
-        "mean_evaluations": {k: _mean([f["evaluations"][k] for f in tracked])
-                             for k in ("part", "body")},
-        "frames_lost": sum(1 for f in frames if f["lost"]),
-        "frames": frames,
+        "frame_sets": len(result.steps),
+        **result.scores().as_dict(),
+        "initialisations": counters.initialisations,
+        "track_losses": counters.track_losses,
+        "skipped": dict(counters.skipped),
+        "steps": rows,
     }
 
 
@@ -298,71 +267,86 @@ def build_config(args: argparse.Namespace) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Track the bag; print the mean errors."""
-    import itertools
-    import time
+    """Track the bag through ``pipeline.run``; write the result bag and summary; print errors.
 
-    from hppf_ros.config import ConfigError
-    from hppf_ros.data.bag.errors import BagError
+    Every user-caused failure is an ``HppfError`` that ``hppf_ros.cli`` turns into one line.
+    Outputs are checked before the bag is opened, so a bad ``--json`` costs nothing.
+    """
+    from hppf_ros import pipeline
     from hppf_ros.data.bag.progress import Progress
     from hppf_ros.data.bag.reader import BagReader
     from hppf_ros.data.bag.topics import WORLD_FRAME, image_topic
     from hppf_ros.data.bag.writer import AtomicBagWriter
-    from hppf_ros.motion import APMError
-    from hppf_ros.tracker import Tracker, TrackerError
+    from hppf_ros.data.outputs import atomic_write_json, check_output
+    from hppf_ros.session import TrackSession, check_body_id
 
-    try:
-        cfg = build_config(args)
-        init = load_pose(args.init) if args.init is not None else None
-        with BagReader(args.bag) as bag:
-            cameras = (args.cameras.split(",") if args.cameras else bag.camera_names)
-            missing = [c for c in cameras if c not in bag.camera_names]
-            if missing:
-                raise TrackCommandError(f"{args.bag}: no cameras {missing} "
-                                        f"(has {bag.camera_names})")
-            tracker = Tracker(cfg)
-            backgrounds, sources = (({}, {}) if args.adaptive_background
-                                    else resolve_backgrounds(bag, args.background, cameras))
-            for cam, frames in backgrounds.items():
-                tracker.set_background(cam, frames)
-            n = bag.topics[image_topic(cameras[0])][1]
-            n = n if args.frames is None else min(n, args.frames)
-            bar = None if args.quiet else Progress(n, f"track {args.bag.name}")
-            frame_sets = itertools.islice(bag.frame_sets(cameras), n)
-            records: list[dict[str, Any]] = []
-            cams: dict[str, Any] = {}
-            world = bag.custom_data.get("world_frame", WORLD_FRAME)
-            started = time.monotonic()
-            with _maybe_writer(args, AtomicBagWriter) as writer:
-                result = ResultBag(writer, args.body_id, world) if writer else None
-                for fs, est in track(tracker, frame_sets, init, bar):
-                    cams = {v.name: v.camera for v in fs.views}
-                    records.append({"estimate": est, "ground_truth": fs.ground_truth})
-                    if result is not None:
-                        result.write(est)
-                if writer is not None:
-                    writer.set_custom_data("source_bag", str(args.bag.resolve()))
-                    writer.set_custom_data("body_id", args.body_id)
-            if bar is not None:
-                bar.close()
-            if not records:
-                raise TrackCommandError(f"{args.bag}: no complete frame sets of {cameras}")
-            summary = summarise(records, cams, {
-                "bag": str(args.bag), "algorithm": cfg.algorithm, "particles": cfg.particles,
-                "seed": cfg.seed, "cameras": cameras,
-                "background": "recorded" if backgrounds else "adaptive",
-                "background_sources": {c: sources.get(c, "adaptive") for c in cameras},
-                "wall_seconds": time.monotonic() - started})
-    except (TrackCommandError, ConfigError, BagError, TrackerError, APMError) as exc:
-        print(f"hppf track: {exc}", file=sys.stderr)
-        return 2
+    cfg = build_config(args)
+    check_body_id(args.body_id)
+    if args.frames is not None and args.frames < 1:
+        raise TrackCommandError(f"--frames: need at least 1 frame set, got {args.frames}")
+    if args.out is not None:
+        check_output(args.out, inputs=[args.bag], force=args.force, what="--out")
     if args.json is not None:
-        args.json.write_text(json.dumps(_json_ready(summary), indent=1))
-    print(f"{summary['n_frames']} frame sets, mean 3D error "
-          f"{_fmt(summary['mean_error_3d_mm'])} mm (max {_fmt(summary['max_error_3d_mm'])}), "
-          f"relative {_fmt(summary['mean_error_3d_relative_mm'])} mm, "
+        check_output(args.json, inputs=[args.bag], force=args.force, what="--json")
+    init = load_pose(args.init) if args.init is not None else None
+    with BagReader(args.bag) as bag:
+        cameras = (args.cameras.split(",") if args.cameras else bag.camera_names)
+        missing = [c for c in cameras if c not in bag.camera_names]
+        if missing:
+            raise TrackCommandError(f"{args.bag}: no cameras {missing} "
+                                    f"(has {bag.camera_names})")
+        # Offline the filter keeps stepping after a loss: a restart at the ground truth
+        # would hide the failure the summary is there to show.
+        session = TrackSession(cfg, init_source="auto" if init is None else "pose",
+                               reacquire=False, body_id=args.body_id)
+        if init is not None:
+            session.set_initial_pose(init, str(args.init))
+        backgrounds, sources = (({}, {}) if args.adaptive_background
+                                else resolve_backgrounds(bag, args.background, cameras))
+        for cam, frames in backgrounds.items():
+            session.set_background(cam, frames)
+        n = bag.topics[image_topic(cameras[0])][1]
+        n = n if args.frames is None else min(n, args.frames)
+        bar = None if args.quiet else Progress(n, f"track {args.bag.name}")
+        frame_sets = itertools.islice(bag.frame_sets(cameras), n)
+        world = bag.custom_data.get("world_frame", WORLD_FRAME)
+        with _maybe_writer(args, AtomicBagWriter) as writer:
+            out = ResultBag(writer, args.body_id, world) if writer else None
+
+            def on_step(step: Any) -> None:
+                if step.estimate is None:
+                    raise TrackCommandError(
+                        f"{args.bag}: frame set {step.frame_set.stamp_ns} (frame "
+                        f"{step.frame_set.frame}) has no ground truth to initialise from; "
+                        f"pass --init POSE")
+                if out is not None:
+                    out.write(step.estimate)
+                if bar is not None:
+                    est = step.estimate
+                    bar.update(1, note=f"conf {est.confidence:.2f}"
+                               + (" LOST" if est.lost else ""))
+
+            result = pipeline.run(session, frame_sets, on_step)
+            if not result.steps:
+                raise TrackCommandError(f"{args.bag}: no complete frame sets of {cameras}")
+            if writer is not None:
+                writer.set_custom_data("source_bag", str(args.bag.resolve()))
+                writer.set_custom_data("body_id", args.body_id)
+        if bar is not None:
+            bar.close()
+    summary = summarise(result, session, {
+        "bag": str(args.bag), "algorithm": cfg.algorithm, "particles": cfg.particles,
+        "seed": cfg.seed, "cameras": cameras,
+        "background": "recorded" if backgrounds else "adaptive",
+        "background_sources": {c: sources.get(c, "adaptive") for c in cameras},
+        "wall_seconds": result.seconds})
+    if args.json is not None:
+        atomic_write_json(args.json, _json_ready(summary))
+    print(f"{summary['frame_sets']} frame sets, mean 3D error "
+          f"{_fmt(summary['error_3d_abs_mm'])} mm (max {_fmt(summary['max_frame_3d_mm'])}), "
+          f"relative {_fmt(summary['error_3d_rel_mm'])} mm, "
           f"{_fmt(summary['mean_timings_ms'].get('total'))} ms/frame, "
-          f"{summary['frames_lost']} frames lost")
+          f"{summary['tracker_lost_frames']} frames lost")
     return 0
 
 
@@ -379,4 +363,6 @@ class _NoWriter:
 
 
 def _maybe_writer(args: argparse.Namespace, writer_cls: Any) -> Any:
-    return _NoWriter() if args.out is None else writer_cls(args.out, force=args.force)
+    if args.out is None:
+        return _NoWriter()
+    return writer_cls(args.out, force=args.force, inputs=[args.bag])
