@@ -302,10 +302,10 @@ class McapIndex:
         if not len(MAGIC) <= footer.summary_start <= footer_at:
             return f"summary offset {footer.summary_start} outside the file"
         f.seek(footer.summary_start)
-        summary = f.read(footer_at - footer.summary_start)
+        summary = f.read()  # through the footer and the closing magic, as StreamReader wants
         if footer.summary_crc:
-            crc = zlib.crc32(_HEAD.pack(OP_FOOTER, 20) + struct.pack(
-                "<QQ", footer.summary_start, footer.summary_offset_start), zlib.crc32(summary))
+            crc = zlib.crc32(memoryview(summary)[:footer_at + FOOTER_SIZE - 4
+                                                 - footer.summary_start])
             if crc != footer.summary_crc:
                 return (f"summary CRC {crc:#010x} differs from the footer's "
                         f"{footer.summary_crc:#010x}")

@@ -25,10 +25,19 @@ Frame sets are grouped by header stamp (ExactTime semantics): a set is emitted o
 bag time has moved past the messages that completed it, so the order of messages sharing
 one bag timestamp does not matter. A stamp that never gets every camera's image is
 dropped (and counted) when a later stamp is emitted, like message_filters' ExactTime.
+
+MCAP bags are read chunk by chunk through ``integrity.McapIndex``, each chunk's CRC checked
+as it is read (no second read of the file). A chunk that fails its CRC or cannot be
+decompressed or parsed is a damaged region: one warning names the bag, the chunk's topics
+and its time range, its messages are skipped, and every frame set that would have used one
+of them is skipped and counted (``damage``) rather than formed from the rest. Bags without
+CRCs (older versions of this package, other tools) are read unverified, said once in the
+log; a damaged summary section is replaced by a linear scan of the data section.
 """
 
 from __future__ import annotations
 
+import heapq
 import json
 import logging
 import os
@@ -36,18 +45,24 @@ import sqlite3
 from collections.abc import Iterator, Sequence
 from contextlib import closing
 from dataclasses import dataclass, field
-from pathlib import Path
+from pathlib import Path, PurePath
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
-from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
 
 from hppf_ros.data.bag import topics as tp
 from hppf_ros.data.bag.codec import deserialize
 from hppf_ros.data.bag.errors import BagError
+from hppf_ros.data.bag.integrity import (
+    BagDamage,
+    DamagedChunkError,
+    DamagedRegion,
+    McapChunk,
+    McapIndex,
+)
 from hppf_ros.data.messages import (
     MessageError,
     camera_from_info_message,
@@ -75,6 +90,42 @@ class _Pending:
     infos: dict[str, Any] = field(default_factory=dict)
     ground_truth: Any = None
     last_time: int = 0
+    times: set[int] = field(default_factory=set)
+
+
+@dataclass(frozen=True)
+class _McapConnection:
+    """One channel of one of the bag's MCAP files, with what the reader needs of it."""
+
+    topic: str
+    msgtype: str
+    msgcount: int
+    file: int
+    id: int
+
+
+#: rosbags' start time of a bag without messages (and end time 0).
+_NO_MESSAGES_NS = 2**63 - 1
+
+
+def _mcap_files(path: Path) -> list[Path] | None:
+    """The MCAP storage files of a bag, or ``None`` when rosbags must read it.
+
+    rosbags keeps reading sqlite3 bags and MCAP bags compressed per file or per message
+    (never written by this package); a directory whose metadata.yaml cannot be read is left
+    to rosbags too, so its error message stays the one users know.
+    """
+    if path.is_file():
+        return [path] if path.suffix == ".mcap" else None
+    try:
+        doc = yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8"))
+        info = doc["rosbag2_bagfile_information"]
+        if info["storage_identifier"] != "mcap" or \
+                str(info.get("compression_mode") or "none").lower() != "none":
+            return None
+        return [path / PurePath(name).name for name in info["relative_file_paths"]]
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return None
 
 
 class BagReader:
@@ -83,24 +134,56 @@ class BagReader:
     Use as a context manager or call ``close``. ``custom_data`` is the metadata's
     ``custom_data`` (strings); ``custom_json(key)`` decodes the JSON-valued entries written
     by ``humaneva2bag``. ``dropped_frame_sets`` counts incomplete stamps of the last
-    ``frame_sets`` iteration.
+    ``frame_sets`` iteration. ``damage`` holds the damaged regions found so far (each
+    reported once) and the frame sets the last ``frame_sets`` iteration skipped for them.
     """
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
+        self.damage = BagDamage()
+        self._reader: Reader | None = None
+        self._mcap: list[McapIndex] = []
+        self._damaged: dict[tuple[int, int], DamagedRegion] = {}
+        self._lost: dict[DamagedRegion, dict[str, list[int]]] = {}
+        files = _mcap_files(self.path)
         try:
-            self._reader = Reader(self.path)
-            self._reader.open()
+            if files is None:
+                self._reader = Reader(self.path)
+                self._reader.open()
+            else:
+                for file in files:
+                    self._mcap.append(McapIndex(file))
         except (ReaderError, FileNotFoundError, OSError) as err:
+            self.close()
             raise BagError(f"{self.path}: cannot open bag: {err}") from err
-        self._by_topic: dict[str, list[Connection]] = {}
-        for conn in self._reader.connections:
+        except BaseException:
+            self.close()
+            raise
+        self._by_topic: dict[str, list[Connection | _McapConnection]] = {}
+        for conn in self._connections():
             self._by_topic.setdefault(conn.topic, []).append(conn)
         self.metadata: dict[str, Any] = self._read_metadata()
         custom = self.metadata.get("custom_data") or {}
         self.custom_data: dict[str, str] = {str(k): str(v) for k, v in custom.items()}
         self.dropped_frame_sets = 0
         self._extrinsics: dict[str, tuple[np.ndarray, np.ndarray]] | None = None
+        self._log_integrity()
+
+    def _connections(self) -> list[Connection | _McapConnection]:
+        if self._reader is not None:
+            return list(self._reader.connections)
+        return [_McapConnection(ch.topic, ch.msgtype, index.message_counts.get(ch.id, 0), i,
+                                ch.id)
+                for i, index in enumerate(self._mcap) for ch in index.channels.values()]
+
+    def _log_integrity(self) -> None:
+        """Say once how far this bag can be verified (no CRCs, summary replaced by a scan)."""
+        for index in self._mcap:
+            if index.summary_damaged:
+                log.warning("%s: MCAP summary unusable (%s); indexed by a linear scan of the "
+                            "data section", index.path, index.summary_damaged)
+            if index.chunks and not index.has_crcs:
+                log.info("%s: written without chunk CRCs; read unverified", index.path)
 
     def _read_metadata(self) -> dict[str, Any]:
         """``rosbag2_bagfile_information``: metadata.yaml, or the copy inside a bare file.
@@ -114,7 +197,10 @@ class BagReader:
             if self.path.is_dir():
                 doc = yaml.safe_load(meta_path.read_text(encoding="utf-8"))
                 return dict(doc["rosbag2_bagfile_information"])
-            text = _embedded_metadata(self.path)
+            if self._mcap:
+                text = self._mcap[0].metadata.get("rosbag2", {}).get("serialized_metadata")
+            else:
+                text = _embedded_metadata(self.path)
             return dict(yaml.safe_load(text)) if text else {}
         except (yaml.YAMLError, KeyError, TypeError, ValueError, OSError,
                 sqlite3.Error) as err:
@@ -122,7 +208,10 @@ class BagReader:
 
     def close(self) -> None:
         """Close the bag."""
-        self._reader.close()
+        if self._reader is not None:
+            self._reader.close()
+        for index in self._mcap:
+            index.close()
 
     def __enter__(self) -> BagReader:
         return self
@@ -143,12 +232,16 @@ class BagReader:
     @property
     def start_time_ns(self) -> int:
         """Bag time of the first message."""
-        return int(self._reader.start_time)
+        if self._reader is not None:
+            return int(self._reader.start_time)
+        return min((c.start_ns for i in self._mcap for c in i.chunks), default=_NO_MESSAGES_NS)
 
     @property
     def end_time_ns(self) -> int:
         """Bag time just after the last message (rosbags' convention)."""
-        return int(self._reader.end_time)
+        if self._reader is not None:
+            return int(self._reader.end_time)
+        return max((c.end_ns + 1 for i in self._mcap for c in i.chunks), default=0)
 
     def custom_json(self, key: str, default: Any = None) -> Any:
         """A JSON-valued ``custom_data`` entry, decoded; ``default`` if absent."""
@@ -185,13 +278,83 @@ class BagReader:
         conns = [c for t in topics for c in self._by_topic.get(t, [])]
         if not conns:
             return
-        for conn, t_ns, raw in self._reader.messages(connections=conns):
+        source = (self._reader.messages(connections=conns) if self._reader is not None
+                  else self._mcap_messages(conns))
+        for conn, t_ns, raw in source:
             try:
                 msg = deserialize(raw, conn.msgtype)
             except Exception as err:  # noqa: BLE001 - rosbags raises several types
                 raise BagError(f"{self.path}: {conn.topic} at {t_ns} ns: cannot decode "
                                f"{conn.msgtype} ({err})") from err
             yield conn.topic, int(t_ns), msg
+
+    def _mcap_messages(self, conns: Sequence[_McapConnection]
+                       ) -> Iterator[tuple[_McapConnection, int, memoryview]]:
+        """The connections' messages from every chunk holding one, merged in bag-time order.
+
+        Ties keep rosbags' order (chunk position in the file, then position in the chunk).
+        Each chunk is read when the merge reaches its start time, so only the chunks that
+        overlap the current time are in memory.
+        """
+        sources = []
+        for i, index in enumerate(self._mcap):
+            wanted = {c.id: c for c in conns if c.file == i}
+            for chunk in index.chunks:
+                if not chunk.channel_ids or wanted.keys() & set(chunk.channel_ids):
+                    sources.append(self._chunk_messages(i, chunk, wanted))
+        for _t, _i, _offset, _pos, conn, t_ns, raw in heapq.merge(*sources):
+            if conn is not None:
+                yield conn, t_ns, raw
+
+    def _chunk_messages(self, file: int, chunk: McapChunk,
+                        wanted: dict[int, _McapConnection]) -> Iterator[tuple]:
+        yield chunk.start_ns, file, chunk.offset, -1, None, 0, None  # read lazily, on merge
+        try:
+            messages = self._mcap[file].read_chunk(chunk)
+        except DamagedChunkError as err:
+            self._report_damage(file, chunk, str(err))
+            return
+        picked = [(t, file, chunk.offset, pos, wanted[cid], t, raw)
+                  for pos, (t, cid, raw) in enumerate(messages) if cid in wanted]
+        yield from sorted(picked, key=lambda m: m[0])
+
+    def _report_damage(self, file: int, chunk: McapChunk, reason: str) -> None:
+        """Record a damaged chunk once (one warning line per region and reader)."""
+        if (file, chunk.offset) in self._damaged:
+            return
+        index = self._mcap[file]
+        topics = tuple(sorted({index.channels[c].topic for c in chunk.channel_ids
+                               if c in index.channels}))
+        region = DamagedRegion(topics, chunk.start_ns, chunk.end_ns, reason)
+        self._damaged[(file, chunk.offset)] = region
+        self._lost[region] = {index.channels[c].topic: times
+                              for c, times in index.lost_times(chunk).items()
+                              if c in index.channels}
+        self.damage.regions.append(region)
+        start = self.start_time_ns
+        log.warning("%s: damaged region skipped (%s): topics %s, %.3f-%.3f s from the bag "
+                    "start", index.path, reason, ", ".join(topics) or "unknown",
+                    (chunk.start_ns - start) * 1e-9, (chunk.end_ns - start) * 1e-9)
+
+    def _damaged_frame_set(self, stamp: int, times: set[int], topics: set[str]) -> bool:
+        """Whether a frame set may have lost a message to a damaged region of ``topics``.
+
+        True when its stamp or one of its messages' bag times lies in the time range of a
+        damaged chunk that held one of ``topics``.
+        """
+        return any(r.start_ns <= t <= r.end_ns
+                   for r in self.damage.regions if topics.intersection(r.topics)
+                   for t in (stamp, *times))
+
+    def _lost_frame_sets(self, seen: set[int], image_topics: Sequence[str]) -> int:
+        """Frame sets whose every message was in damaged chunks, from the message indexes.
+
+        Counted as the distinct bag times of lost image messages (the header stamps, in the
+        bags this package writes) that no surviving message of the iteration carried.
+        """
+        lost = {t for times in self._lost.values() for topic in image_topics
+                for t in times.get(topic, ())}
+        return len(lost - seen)
 
     # ---- calibration -------------------------------------------------------------------
 
@@ -287,6 +450,18 @@ class BagReader:
         latest_info: dict[str, Any] = {}
         camera_cache: dict[str, tuple[tuple, Camera]] = {}
         self.dropped_frame_sets = 0
+        self.damage.frame_sets_skipped = 0
+        wanted = set(topics)
+        seen: set[int] = set()
+
+        def damaged(stamp: int, p: _Pending) -> bool:
+            return self._damaged_frame_set(stamp, p.times, wanted)
+
+        def discard(stamp: int, p: _Pending) -> None:
+            if damaged(stamp, p):
+                self.damage.frame_sets_skipped += 1
+            else:
+                self.dropped_frame_sets += 1
 
         def complete(p: _Pending) -> bool:
             return all(n in p.images and (n in p.infos or n in latest_info) for n in names)
@@ -315,17 +490,20 @@ class BagReader:
                 p = pending.pop(stamp)
                 for n, info in p.infos.items():
                     latest_info[n] = info
-                stale = [s for s in pending if s < stamp]
-                for s in stale:
-                    del pending[s]
-                self.dropped_frame_sets += len(stale)
-                yield emit(stamp, p)
+                for s in [s for s in pending if s < stamp]:
+                    discard(s, pending.pop(s))
+                if damaged(stamp, p):
+                    self.damage.frame_sets_skipped += 1
+                else:
+                    yield emit(stamp, p)
 
         for topic, t_ns, msg in self.messages(topics):
             yield from flush(t_ns)
             stamp = header_stamp_ns(msg)
             p = pending.setdefault(stamp, _Pending())
             p.last_time = max(p.last_time, t_ns)
+            p.times.add(t_ns)
+            seen.update((stamp, t_ns))
             if topic in image_topics:
                 p.images[image_topics[topic]] = msg
             elif topic in info_topics:
@@ -333,7 +511,12 @@ class BagReader:
             else:
                 p.ground_truth = msg
         yield from flush(None)
-        self.dropped_frame_sets += len(pending)
+        for stamp, p in pending.items():
+            discard(stamp, p)
+        self.damage.frame_sets_skipped += self._lost_frame_sets(seen, list(image_topics))
+        if self.damage.frame_sets_skipped:
+            log.warning("%s: %d frame set(s) skipped for damaged regions (cameras %s)",
+                        self.path, self.damage.frame_sets_skipped, names)
         if self.dropped_frame_sets:
             log.warning("%s: %d incomplete frame set(s) dropped (cameras %s)", self.path,
                         self.dropped_frame_sets, names)
@@ -386,13 +569,7 @@ class BagReader:
 
 
 def _embedded_metadata(path: Path) -> str | None:
-    """The metadata YAML stored inside a bare ``.mcap`` / ``.db3`` file, if any."""
-    if path.suffix == ".mcap":
-        with path.open("rb") as f:
-            for record in make_reader(f).iter_metadata():
-                if record.name == "rosbag2":
-                    return record.metadata.get("serialized_metadata")
-        return None
+    """The metadata YAML stored inside a bare ``.db3`` file, if any (MCAP: ``McapIndex``)."""
     with closing(sqlite3.connect(f"file:{path}?mode=ro", uri=True)) as db:
         row = db.execute(
             "SELECT metadata FROM metadata ORDER BY metadata_version DESC LIMIT 1").fetchone()
