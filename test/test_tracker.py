@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The Tracker on the real synthetic sequence: accuracy floor, determinism, track loss.
+"""TrackSession on the real synthetic sequence: accuracy floor, determinism, loss, restarts.
 
 The sequence is the package's default synthetic HumanEva-II sequence (a real CMU walk,
 ``cmu_07_01_walk``, rendered by ``hppf_ros.data.synth`` over a textured room, four cameras),
@@ -29,11 +29,13 @@ import time
 import numpy as np
 import pytest
 
+from hppf_ros import pipeline
 from hppf_ros.config import TrackerConfig
 from hppf_ros.data.humaneva import HumanEvaSequence
 from hppf_ros.data.synth.cache import default_sequence
 from hppf_ros.evaluate import error_3d
 from hppf_ros.frame import CameraView
+from hppf_ros.session import SessionError, TrackSession
 from hppf_ros.tracker import Tracker, TrackerError
 
 #: Frame sets tracked in the accuracy test (20 fps: 1.5 s of walking).
@@ -45,41 +47,47 @@ def sequence() -> HumanEvaSequence:
     return HumanEvaSequence(default_sequence(), "S2", "Combo", 1)
 
 
-def make_tracker(seq: HumanEvaSequence, **overrides) -> Tracker:
-    tracker = Tracker(dataclasses.replace(TrackerConfig(), **overrides))
+def make_session(seq: HumanEvaSequence, **overrides) -> TrackSession:
+    session = TrackSession(dataclasses.replace(TrackerConfig(), **overrides),
+                           init_source="ground_truth", body_id="b0", new_id=_ids())
     for cam in seq.camera_names:
-        tracker.set_background(cam, list(seq.background(cam)))
-    return tracker
+        session.set_background(cam, list(seq.background(cam)))
+    return session
+
+
+def _ids():
+    """Body ids b1, b2, ... (the session's default ids are random)."""
+    counter = iter(range(1, 1000))
+    return lambda: f"b{next(counter)}"
 
 
 def frames_20fps(seq: HumanEvaSequence, n: int) -> list[int]:
     return seq.frame_ids[::3][:n]
 
 
-def run(tracker: Tracker, seq: HumanEvaSequence, frames: list[int]):
-    estimates, errors = [], []
-    for i, f in enumerate(frames):
-        fs = seq.frame_set(f)
-        est = tracker.initialise(fs, fs.ground_truth) if i == 0 else tracker.step(fs)
-        estimates.append(est)
-        errors.append(error_3d(fs.ground_truth, est.joints15).mean)
-    return estimates, np.array(errors)
+def run(session: TrackSession, seq: HumanEvaSequence, frames: list[int]):
+    result = pipeline.run(session, (seq.frame_set(f) for f in frames))
+    return [s.estimate for s in result.steps], result.scores()
 
 
 def test_hppf_tracks_the_synthetic_walk_within_the_accuracy_floor(sequence):
-    tracker = make_tracker(sequence, particles=200, seed=0)
+    session = make_session(sequence, particles=200, seed=0)
     start = time.perf_counter()
-    estimates, errors = run(tracker, sequence, frames_20fps(sequence, N_ACCURACY))
+    estimates, scores = run(session, sequence, frames_20fps(sequence, N_ACCURACY))
     seconds = time.perf_counter() - start
-    tracked = errors[1:]
+    tracked = scores.abs_mm
     print(f"\nHPPF 200 particles, {len(tracked)} frames: mean {tracked.mean():.1f} mm, "
-          f"max {tracked.max():.1f} mm, {1e3 * seconds / len(errors):.0f} ms/frame; "
+          f"max {tracked.max():.1f} mm, {1e3 * seconds / len(estimates):.0f} ms/frame; "
           f"stages {estimates[-1].timings_ms}")
     # measured seed 0: 36.9 mm mean, 80.6 max (38.0 / 54.5 before the refinement and the
     # anthropometric limb girths)
+    assert len(tracked) == N_ACCURACY - 1
     assert tracked.mean() <= 50.0
     assert tracked.max() <= 120.0
+    assert scores.mean_abs_mm == pytest.approx(tracked.mean())
+    assert scores.frames_failed == int(np.count_nonzero(tracked > 100.0))
     assert not any(e.lost for e in estimates)
+    assert session.state == "tracking" and session.counters.initialisations == 1
     last = estimates[-1]
     # the filter's budget (10 parts + the level-1 thighs) + the refinement's 34 poses,
     # whose scores also give the estimate's confidences
@@ -94,36 +102,93 @@ def test_hppf_tracks_the_synthetic_walk_within_the_accuracy_floor(sequence):
 
 def test_same_seed_same_estimates_other_seed_differs(sequence):
     frames = frames_20fps(sequence, 3)
-    runs = [run(make_tracker(sequence, particles=40, seed=s), sequence, frames)[0]
+    runs = [run(make_session(sequence, particles=40, seed=s), sequence, frames)[0]
             for s in (5, 5, 6)]
     assert all(np.array_equal(a.params, b.params) for a, b in zip(runs[0], runs[1], strict=True))
     assert not np.array_equal(runs[0][-1].params, runs[2][-1].params)
 
 
-def test_track_loss_when_the_subject_disappears_and_reinitialisation(sequence):
-    tracker = make_tracker(sequence, particles=40, seed=0)
+def _blank(seq: HumanEvaSequence, frame: int):
+    """The frame set of ``frame`` with every view replaced by its empty room."""
+    fs = seq.frame_set(frame)
+    return dataclasses.replace(fs, views=[CameraView(v.name, v.camera, seq.background(v.name)[0])
+                                          for v in fs.views])
+
+
+def test_track_loss_when_the_subject_disappears_then_a_new_body(sequence):
+    session = make_session(sequence, particles=40, seed=0)
     frames = frames_20fps(sequence, 12)
-    first = sequence.frame_set(frames[0])
-    tracker.initialise(first, first.ground_truth)
-    confident = [tracker.step(sequence.frame_set(f)) for f in frames[1:3]]
-    assert not any(e.lost for e in confident)
-    empty = {cam: sequence.background(cam)[0] for cam in sequence.camera_names}
-    lost_after = None
-    for k, f in enumerate(frames[3:10]):
-        fs = sequence.frame_set(f)
-        blank = dataclasses.replace(fs, views=[CameraView(v.name, v.camera, empty[v.name])
-                                               for v in fs.views])
-        est = tracker.step(blank)
-        assert est.confidence < tracker.config.filter.lost_confidence
-        if est.lost and lost_after is None:
-            lost_after = k + 1
-    assert lost_after == tracker.config.filter.lost_frames
-    fs = sequence.frame_set(frames[10])
-    est = tracker.reinitialise(fs, fs.ground_truth)
-    assert not est.lost and est.confidence > tracker.config.filter.lost_confidence
-    est = tracker.step(sequence.frame_set(frames[11]))
-    assert not est.lost
-    assert error_3d(sequence.frame_set(frames[11]).ground_truth, est.joints15).mean < 100
+    lost_frames = session.config.filter.lost_frames
+    frame_sets = ([sequence.frame_set(f) for f in frames[:3]]
+                  + [_blank(sequence, f) for f in frames[3:3 + lost_frames]]
+                  + [sequence.frame_set(f) for f in frames[3 + lost_frames:]])
+    steps = pipeline.run(session, frame_sets).steps
+    events = [s.event for s in steps]
+    assert events == (["initialised"] + ["tracked"] * (2 + lost_frames) + ["initialised"]
+                      + ["tracked"] * (len(frames) - 4 - lost_frames))
+    blank = steps[3:3 + lost_frames]
+    assert all(s.estimate.confidence < session.config.filter.lost_confidence for s in blank)
+    assert [s.estimate.lost for s in blank] == [False] * (lost_frames - 1) + [True]
+    # the lost body keeps its id to the end; the re-acquired one is a new body
+    assert {s.body_id for s in steps[:3 + lost_frames]} == {"b0"}
+    back = steps[3 + lost_frames]
+    assert back.body_id == "b1" and back.new_body and back.source == "ground truth"
+    assert not any(s.new_body for s in steps[4 + lost_frames:])
+    assert session.counters.track_losses == 1 and session.counters.initialisations == 2
+    last = steps[-1]
+    assert not last.estimate.lost and last.body_id == "b1"
+    assert error_3d(last.frame_set.ground_truth, last.estimate.joints15).mean < 100
+
+
+def test_without_reacquire_a_loss_is_reported_and_the_filter_goes_on(sequence):
+    session = make_session(sequence, particles=40, seed=0)
+    session.reacquire = False
+    frames = frames_20fps(sequence, 3 + session.config.filter.lost_frames + 2)
+    frame_sets = ([sequence.frame_set(f) for f in frames[:3]]
+                  + [_blank(sequence, f) for f in frames[3:]])
+    steps = pipeline.run(session, frame_sets).steps
+    assert [s.event for s in steps[1:]] == ["tracked"] * (len(frames) - 1)
+    assert [s.estimate.lost for s in steps[-3:]] == [True, True, True]
+    assert session.counters.track_losses == 1 and session.counters.initialisations == 1
+    assert {s.body_id for s in steps} == {"b0"}
+
+
+def test_a_jump_back_in_time_is_one_clean_restart(sequence):
+    session = make_session(sequence, particles=40, seed=0)
+    frames = frames_20fps(sequence, 4)
+    looped = [sequence.frame_set(f) for f in frames + frames]
+    steps = pipeline.run(session, looped).steps
+    assert [s.event for s in steps] == (["initialised"] + ["tracked"] * 3) * 2
+    assert session.counters.restarts == 1 and session.counters.initialisations == 2
+    assert session.counters.track_losses == 0
+    assert [s.body_id for s in steps] == ["b0"] * 4 + ["b1"] * 4
+    # the second pass starts from the ground truth again, with the shape of the first
+    np.testing.assert_allclose(steps[4].estimate.joints15, steps[0].estimate.joints15,
+                               atol=1e-9)
+
+
+def test_without_a_pose_frame_sets_wait_and_are_counted(sequence):
+    session = make_session(sequence, particles=20, seed=0)
+    frames = frames_20fps(sequence, 3)
+    bare = [dataclasses.replace(sequence.frame_set(f), ground_truth=None) for f in frames]
+    steps = pipeline.run(session, bare[:2]).steps
+    assert [s.event for s in steps] == ["skipped", "skipped"]
+    assert session.counters.skipped["initial_pose.missing"] == 2 and session.state == "waiting"
+    session.init_source = "auto"
+    session.set_initial_pose(sequence.frame_set(frames[2]).ground_truth, "test pose")
+    step = session.process(bare[2])
+    assert step.event == "initialised" and step.source == "test pose"
+    with pytest.raises(SessionError, match="body_id"):
+        TrackSession(TrackerConfig(particles=10), body_id="9lives")
+    with pytest.raises(SessionError, match="init source"):
+        TrackSession(TrackerConfig(particles=10), init_source="guess")
+
+
+def make_tracker(seq: HumanEvaSequence, **overrides) -> Tracker:
+    tracker = Tracker(dataclasses.replace(TrackerConfig(), **overrides))
+    for cam in seq.camera_names:
+        tracker.set_background(cam, list(seq.background(cam)))
+    return tracker
 
 
 def test_bad_input_is_named(sequence):
