@@ -37,6 +37,7 @@ from hppf_ros.data.messages import (
     transform_fields,
     transform_to_extrinsics,
 )
+from hppf_ros.limits import MAX_IMAGE_HEIGHT, MAX_IMAGE_PIXELS, MAX_IMAGE_WIDTH
 
 TOPIC = "/C1/image_raw"
 
@@ -211,3 +212,16 @@ def test_camera_info_error_names_topic():
     msg = build("sensor_msgs/msg/CameraInfo", fields)
     with pytest.raises(MessageError, match=r"^/C1/camera_info: "):
         camera_from_info_message(msg, "/C1/camera_info", "C1", np.eye(3), np.zeros(3))
+
+
+def test_oversized_image_is_refused_from_its_header_before_any_array():
+    # data is one byte: the size check must come before the buffer is read or reshaped
+    for width, height, field, text in (
+            (MAX_IMAGE_WIDTH + 1, 2, "width", f"{MAX_IMAGE_WIDTH + 1} px exceeds"),
+            (2, MAX_IMAGE_HEIGHT + 1, "height", f"{MAX_IMAGE_HEIGHT + 1} px exceeds"),
+            (5000, 5000, "width", f"5000 x 5000 = 25000000 px exceeds the largest accepted image, "
+                                  f"{MAX_IMAGE_PIXELS} px")):
+        msg = _rclpy_image({"height": height, "width": width, "encoding": "rgb8",
+                            "step": width * 3, "data": np.zeros(1, np.uint8)})
+        with pytest.raises(MessageError, match=rf"^/C1/image_raw: field '{field}': {text}"):
+            image_to_array(msg, TOPIC)

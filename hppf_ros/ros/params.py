@@ -82,13 +82,13 @@ def core_descriptors() -> dict[str, tuple[Any, ParameterDescriptor]]:
             for name, rule in constraints().items()}
 
 
-def _declare(node: Node, name: str, typed: Any, descriptor: ParameterDescriptor) -> Any:
+def _declare(node: Node, name: str, typed: Any, rule: Constraint, default: Any) -> Any:
     """Declare one parameter; rclpy's refusal of a ``-p`` override becomes ``ConfigError``."""
     try:
-        return node.declare_parameter(name, typed, descriptor).value
+        return node.declare_parameter(name, typed, _descriptor(rule, default)).value
     except InvalidParameterValueException as err:
-        raise ConfigError(f"parameter '{name}': {_value_of(err)}expected "
-                          f"{descriptor.additional_constraints or 'a valid value'}") from None
+        allowed = f"a value {rule.allowed()}" if rule.ranged else rule.allowed()
+        raise ConfigError(f"parameter '{name}': {_value_of(err)}expected {allowed}") from None
     except InvalidParameterTypeException as err:
         raise ConfigError(f"parameter '{name}': {err.args[0]}") from None
 
@@ -111,8 +111,10 @@ def _typed_default(default: Any) -> Any:
 def declare_core(node: Node) -> TrackerConfig:
     """Declare every core parameter on ``node`` and build the config from their values."""
     flat = {}
-    for name, (default, descriptor) in core_descriptors().items():
-        value = _declare(node, name, _typed_default(default), descriptor)
+    defaults = flatten(TrackerConfig())
+    for name, rule in constraints().items():
+        default = defaults[name]
+        value = _declare(node, name, _typed_default(default), rule, default)
         flat[name] = default if value is None else _plain(value)
     try:
         return from_flat(flat)
@@ -152,7 +154,7 @@ def declare_node(node: Node) -> NodeParams:
     for name, (default, description, bounds) in NODE_PARAMETERS.items():
         typed = Parameter.Type.DOUBLE_ARRAY if name == "initial_pose" else _typed_default(default)
         rule = Constraint(description, *(bounds or (None, None)))
-        value = _declare(node, name, typed, _descriptor(rule, default))
+        value = _declare(node, name, typed, rule, default)
         values[name] = default if value is None else _plain(value)
     mode = values["sync.mode"]
     if mode not in SYNC_MODES:
