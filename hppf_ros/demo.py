@@ -54,8 +54,7 @@ from typing import Any
 import numpy as np
 
 from hppf_ros.errors import HppfError
-from hppf_ros.evaluate import error_2d, error_3d
-from hppf_ros.joints import JOINT_GROUPS
+from hppf_ros.evaluate.scores import score
 
 SUBJECT, ACTION, TRIAL = "S2", "Combo", 1
 NODE_NAME = "hppf_tracker"
@@ -235,33 +234,20 @@ def _drain(proc: subprocess.Popen, sink: list[str]) -> Any:
 
 def summarise(gt: dict[int, np.ndarray], est: dict[int, np.ndarray], cameras: list[Any],
               arrivals: dict[int, float]) -> dict[str, Any]:
-    """Errors of the tracked frames (the first stamp is the initialisation: not scored)."""
+    """The one scorer's view of what the node published (the first stamp is the initialisation).
+
+    The node's ``~/joints`` recorded by stamp, against the bag's ground truth by stamp:
+    :func:`hppf_ros.evaluate.scores.score`, plus the frame rate the recorder saw.
+    """
     stamps = sorted(s for s in est if s in gt)[1:]
     if not stamps:
         raise DemoError("no tracked estimate has ground truth to compare with")
-    g = np.stack([gt[s] for s in stamps])
-    e = np.stack([est[s] for s in stamps])
-    abs3 = error_3d(g, e)
-    rel3 = error_3d(g, e, relative=True)
-    px = {cam.name: error_2d(g, e, cam).mean for cam in cameras}
-    per_joint = np.linalg.norm(g - e, axis=-1) * 1000.0
-    groups = {name: per_joint[:, list(idx)].mean(axis=1) for name, idx in JOINT_GROUPS.items()}
+    scores = score(np.stack([gt[s] for s in stamps]), np.stack([est[s] for s in stamps]),
+                   cameras, stamps_ns=stamps)
     times = [arrivals[s] for s in stamps if s in arrivals]
     fps = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 and times[-1] > times[0] \
         else None
-    return {
-        "frames": len(stamps),
-        "stamps_ns": stamps,
-        "error_3d_abs_mm": float(abs3.mean), "error_3d_rel_mm": float(rel3.mean),
-        "error_2d_px": float(np.mean(list(px.values()))),
-        "error_2d_px_per_camera": {k: float(v) for k, v in px.items()},
-        "error_3d_group_mm": {k: float(v.mean()) for k, v in groups.items()},
-        "per_frame_3d_mm": [float(v) for v in abs3.per_frame],
-        "per_frame_group_3d_mm": {k: [float(x) for x in v] for k, v in groups.items()},
-        "max_frame_3d_mm": float(np.max(abs3.per_frame)),
-        "frames_over_100mm": int(np.count_nonzero(abs3.per_frame > 100.0)),
-        "fps": None if fps is None else float(fps),
-    }
+    return {**scores.as_dict(), "fps": None if fps is None else float(fps)}
 
 
 def write_report(folder: Path, summary: dict[str, Any], gt: dict[int, np.ndarray],
@@ -288,7 +274,7 @@ def write_report(folder: Path, summary: dict[str, Any], gt: dict[int, np.ndarray
     files.append(report.plot_skeletons_3d(gt[skel_stamp], est[skel_stamp],
                                           folder / "skeleton_3d.png",
                                           f"estimate vs ground truth, stamp {skel_stamp}"))
-    groups = summary["error_3d_group_mm"]
+    groups = summary["per_group_3d_mm"]
     rows = [[name, f"{v:.1f}"] for name, v in groups.items()]
     rows += [["all joints (absolute)", f"{summary['error_3d_abs_mm']:.1f}"],
              ["all joints (relative, pelvis-aligned)", f"{summary['error_3d_rel_mm']:.1f}"]]
@@ -377,7 +363,7 @@ def summary_text(result: dict[str, Any]) -> str:
     """What ``hppf demo`` prints: error per joint group and frames per second."""
     s = result["summary"]
     lines = [f"tracked {s['frames']} frame sets through tracker_node over DDS"]
-    for name, v in s["error_3d_group_mm"].items():
+    for name, v in s["per_group_3d_mm"].items():
         lines.append(f"  {name:6s} {v:7.1f} mm")
     lines.append(f"  all    {s['error_3d_abs_mm']:7.1f} mm absolute, "
                  f"{s['error_3d_rel_mm']:.1f} mm relative, {s['error_2d_px']:.1f} px 2D")

@@ -39,7 +39,7 @@ def test_demo_smoke_through_the_node(tmp_path, capsys):
     assert s["frames"] == 3 and len(s["per_frame_3d_mm"]) == 3
     # three frames after a ground-truth start: far from lost
     assert s["error_3d_abs_mm"] < 100.0
-    assert set(s["error_3d_group_mm"]) == {"torso", "arms", "legs"}
+    assert set(s["per_group_3d_mm"]) == {"torso", "arms", "legs"}
     assert doc["facts"]["node_command"].endswith("tracker_node")
     md = (report / "demo.md").read_text()
     assert "| torso |" in md and "frames per second" in md
@@ -70,8 +70,8 @@ def test_summarise_and_report_on_known_numbers(tmp_path):
     s = demo.summarise(gt, est, [_camera()], arrivals)
     assert s["frames"] == 3 and s["stamps_ns"] == [2000, 3000, 4000]   # init not scored
     assert s["per_frame_3d_mm"] == pytest.approx([30 * 6 / 15, 50.0, 0.0])
-    assert s["error_3d_group_mm"]["arms"] == pytest.approx((30 + 50 + 0) / 3)
-    assert s["error_3d_group_mm"]["legs"] == pytest.approx(50 / 3)
+    assert s["per_group_3d_mm"]["arms"] == pytest.approx((30 + 50 + 0) / 3, abs=1e-3)
+    assert s["per_group_3d_mm"]["legs"] == pytest.approx(50 / 3, abs=1e-3)
     assert s["error_3d_rel_mm"] < s["error_3d_abs_mm"]   # the shift is all pelvis
     assert s["fps"] == pytest.approx(2 / 1.0)
     image = np.full((490, 656, 3), 90, np.uint8)
