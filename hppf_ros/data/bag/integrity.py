@@ -22,8 +22,8 @@ in the middle of a bag went unnoticed and its garbage reached the tracker. Two h
   ``DataEnd`` ``data_section_crc`` (CRC-32 of every byte from the leading magic up to the
   ``DataEnd`` record, the patched chunk CRCs included) and the ``Footer`` ``summary_crc``
   (CRC-32 from the summary start through the footer's ``summary_offset_start`` field). The
-  layout does not change, so one sequential read plus a few 4-byte writes suffice, which is
-  cheaper than rewriting the whole file through the ``mcap`` writer (docs/bag_integrity.md).
+  layout does not change, so one sequential read plus a few 4-byte writes suffice, where a
+  rewrite through the ``mcap`` writer would write the whole file a second time.
 * ``McapIndex`` opens one file for reading: it parses the summary (checked against its CRC)
   or, when the summary is damaged, falls back to a linear scan of the data section; and
   ``read_chunk`` returns one chunk's messages after checking its CRC, or raises
