@@ -86,6 +86,26 @@ def test_track_reports_bad_input(bag, tmp_path, capsys):
     assert "pose.npy" in capsys.readouterr().err
 
 
+def test_track_reports_a_damaged_bag_and_skips_its_frame_sets(bag, tmp_path, capsys):
+    import shutil
+
+    damaged = tmp_path / "damaged.bag"
+    shutil.copytree(bag, damaged)
+    (mcap,) = damaged.glob("*.mcap")
+    data = bytearray(mcap.read_bytes())
+    middle = len(data) * 4 // 5       # in the frame sets (the background frames come first)
+    data[middle:middle + 200_000] = np.random.default_rng(0).integers(
+        0, 256, 200_000, dtype=np.uint8).tobytes()
+    mcap.write_bytes(bytes(data))
+    js = tmp_path / "damaged.json"
+    assert main(["track", str(damaged), "--particles", "20", "--json", str(js),
+                 "--quiet"]) == 0
+    summary = json.loads(js.read_text())
+    assert summary["damaged_regions"] and summary["frame_sets_damaged"] >= 1
+    assert summary["frame_sets"] == 5 - summary["frame_sets_damaged"]
+    assert "damaged region" in capsys.readouterr().out
+
+
 def _track_joints(bag, out, *extra):
     """``hppf track`` (3 frame sets, 30 particles): (joints per frame set, summary)."""
     js = out.with_suffix(".json")

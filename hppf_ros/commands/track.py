@@ -334,19 +334,25 @@ def run(args: argparse.Namespace) -> int:
                 writer.set_custom_data("body_id", args.body_id)
         if bar is not None:
             bar.close()
+        damage = bag.damage
     summary = summarise(result, session, {
         "bag": str(args.bag), "algorithm": cfg.algorithm, "particles": cfg.particles,
         "seed": cfg.seed, "cameras": cameras,
         "background": "recorded" if backgrounds else "adaptive",
         "background_sources": {c: sources.get(c, "adaptive") for c in cameras},
-        "wall_seconds": result.seconds})
+        "wall_seconds": result.seconds,
+        "damaged_regions": [{"topics": list(r.topics), "start_ns": r.start_ns, "end_ns": r.end_ns,
+                             "reason": r.reason} for r in damage.regions],
+        "frame_sets_damaged": damage.frame_sets_skipped})
     if args.json is not None:
         atomic_write_json(args.json, _json_ready(summary))
     print(f"{summary['frame_sets']} frame sets, mean 3D error "
           f"{_fmt(summary['error_3d_abs_mm'])} mm (max {_fmt(summary['max_frame_3d_mm'])}), "
           f"relative {_fmt(summary['error_3d_rel_mm'])} mm, "
           f"{_fmt(summary['mean_timings_ms'].get('total'))} ms/frame, "
-          f"{summary['tracker_lost_frames']} frames lost")
+          f"{summary['tracker_lost_frames']} frames lost"
+          + (f"; {damage.frame_sets_skipped} frame sets skipped in {len(damage.regions)} "
+             f"damaged region(s) of {args.bag}" if damage.regions else ""))
     return 0
 
 
