@@ -25,7 +25,7 @@ from visualization_msgs.msg import Marker
 
 from hppf_ros import rep155
 from hppf_ros.camera import Camera
-from hppf_ros.config import TrackerConfig, flatten
+from hppf_ros.config import TrackerConfig, constraints, flatten
 from hppf_ros.data.bag.topics import STREAM_QOS, TF_STATIC_QOS, background_qos
 from hppf_ros.data.messages import (
     MessageError,
@@ -42,7 +42,7 @@ from hppf_ros.ros import outputs, qos
 from hppf_ros.ros.bag_player import cdr_header_stamp_ns, message_class
 from hppf_ros.ros.inputs import FrameAssembler, error_kind
 from hppf_ros.ros.mailbox import LatestSlot
-from hppf_ros.ros.params import core_descriptors, core_range
+from hppf_ros.ros.params import core_descriptors
 
 STAMP = 1_000_000_000_123_456_789
 
@@ -219,7 +219,7 @@ def test_every_config_leaf_is_declared_with_a_range_or_is_not_numeric():
         sample = default[0] if isinstance(default, list) and default else default
         numeric = isinstance(sample, int | float) and not isinstance(sample, bool)
         if numeric:
-            assert core_range(name) is not None, f"{name}: add a range to params.RANGES"
+            assert constraints()[name].ranged, f"{name}: give its Constraint a range"
             rng = d.integer_range or d.floating_point_range
             assert len(rng) == 1 and rng[0].from_value <= sample <= rng[0].to_value, name
 
