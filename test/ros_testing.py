@@ -71,6 +71,11 @@ class Process:
         finally:
             self._file.flush()
 
+    def send(self, signum: int, timeout: float = 60.0) -> int:
+        """Send ``signum`` and wait for the exit; its status (a hang fails the wait)."""
+        self.proc.send_signal(signum)
+        return self.wait(timeout)
+
     def stop(self, timeout: float = 20.0) -> int:
         """SIGINT (rclpy's clean shutdown), then kill if it hangs."""
         if self.proc.poll() is None:
@@ -82,6 +87,11 @@ class Process:
                 self.proc.wait()
         self._file.close()
         return self.proc.returncode
+
+
+def console_script(name: str, *args: str) -> list[str]:
+    """A console script as a user starts it after ``pip install``: ``tracker_node``, ..."""
+    return [str(VENV_BIN / name), *args]
 
 
 def node_command(*args: str) -> list[str]:
