@@ -215,7 +215,7 @@ def test_every_config_leaf_is_declared_with_a_range_or_is_not_numeric():
     flat = flatten(TrackerConfig())
     assert set(declared) == set(flat)
     for name, (default, d) in declared.items():
-        assert d.read_only and name in d.description
+        assert d.read_only and d.description == constraints()[name].description
         sample = default[0] if isinstance(default, list) and default else default
         numeric = isinstance(sample, int | float) and not isinstance(sample, bool)
         if numeric:
