@@ -218,9 +218,12 @@ def test_every_config_leaf_is_declared_with_a_range_or_is_not_numeric():
         assert d.read_only and d.description == constraints()[name].description
         sample = default[0] if isinstance(default, list) and default else default
         numeric = isinstance(sample, int | float) and not isinstance(sample, bool)
-        if numeric:
+        if numeric:   # arrays: check_config checks each item (ROS ranges are for scalars)
             assert constraints()[name].ranged, f"{name}: give its Constraint a range"
             rng = d.integer_range or d.floating_point_range
+            assert len(rng) == (0 if isinstance(default, list) else 1), name
+            if isinstance(default, list):
+                continue
             assert len(rng) == 1 and rng[0].from_value <= sample <= rng[0].to_value, name
 
 
