@@ -55,7 +55,7 @@ from collections.abc import Sequence
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from hppf_ros.config import TrackerConfig
+from hppf_ros.config import TrackerConfig, check_config
 from hppf_ros.errors import HppfError
 from hppf_ros.estimate import Estimate
 from hppf_ros.filters import make_filter
@@ -92,8 +92,9 @@ class Tracker:
         # OpenBLAS threads only wait for each other; on the shared 2-core machine they
         # made a 200k-point projection's median 5x slower (7.5 against 1.5 ms).
         threadpool_limits(limits=1, user_api="blas")
-        if cfg.particles < 2:
-            raise TrackerError(f"particles: need at least 2, got {cfg.particles}")
+        # A config built in code (dataclasses.replace, attribute writes) skipped the
+        # check that YAML, ROS parameters and flags get: one gate before any allocation.
+        check_config(cfg)
         self.motion = (MotionModel(apm, cfg.motion) if apm is not None
                        else MotionModel.from_config(cfg.motion))
         self.apm = self.motion.apm
