@@ -287,7 +287,15 @@ def test_background_collector_groups_one_burst_per_set():
     with pytest.raises(MessageError, match=r"/C1/background: field 'height'"):
         c.add(msg(frames[0][:3]), now=3.1)                 # wrong size: rejected, set kept
     assert len(c.frames) == 4
-    c.add(msg(frames[0]), now=9.0)                         # a replay loop re-publishes
-    assert (c.version, len(c.frames)) == (2, 1)
-    c.add(msg(frames[1], STAMP + 1), now=9.1)              # another stamp: a new set
+    held = list(c.frames)
+    assert c.pending == 4 and len(c.take()) == 4 and c.pending == 0 and c.take() is None
+    for k, f in enumerate(held):                           # a replay loop re-publishes
+        c.add(msg(f), now=9.0 + 0.1 * k)
+    assert (c.version, len(c.frames), c.pending) == (1, 4, 0)
+    assert c.settled(9.4)                                  # nothing new to wait for
+    c.add(msg(frames[0]), now=10.0)                        # a re-publication that differs
+    c.add(msg(frames[2]), now=10.1)                        # at frame 1: a new set
+    assert (c.version, len(c.frames), c.pending) == (2, 2, 2) and not c.settled(10.5)
+    np.testing.assert_array_equal(c.frames[1], frames[2])
+    c.add(msg(frames[1], STAMP + 1), now=11.0)             # another stamp: a new set
     assert (c.version, len(c.frames), c.stamp_ns) == (3, 1, STAMP + 1)

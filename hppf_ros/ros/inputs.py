@@ -80,9 +80,12 @@ class BackgroundCollector:
     latched: a late joiner gets the whole burst at once), and nothing in the messages says
     how many there are. So a set counts as complete once it has *settled*: no frame for
     ``settle_s``; a frame arriving later (a reliable repair) still joins it. A frame with
-    another stamp, or a repeat of the set's first frame (a looping replay re-publishing the
-    latched frames), starts a new set, so a set never holds a recording twice. ``version``
-    counts the sets started (0: none yet).
+    another stamp starts a new set. A repeat of the set's first frame is a re-publication
+    (a looping replay offers the latched frames again at every pass): frames equal to the
+    held ones, in order, change nothing, so the set stays settled and a re-initialisation
+    neither waits for it nor learns the same model again; the first frame that differs makes
+    a new set of the frames repeated so far plus it, so a set never holds a recording twice.
+    ``version`` counts the sets started (0: none yet); :meth:`take` hands a set over once.
     """
 
     def __init__(self, topic: str, settle_s: float = BACKGROUND_SETTLE_S) -> None:
@@ -92,6 +95,8 @@ class BackgroundCollector:
         self.stamp_ns: int | None = None
         self.version = 0
         self._last_arrival: float | None = None
+        self._repeated: int | None = None  # frames of a re-publication matched so far
+        self._taken: tuple[int, int] | None = None  # (version, frames) last handed over
 
     def add(self, msg: Any, now: float) -> None:
         """Take one Image (``now``: monotonic seconds); ``MessageError`` if it is unusable.
@@ -101,22 +106,50 @@ class BackgroundCollector:
         """
         image = image_to_array(msg, self.topic)
         stamp = header_stamp_ns(msg)
-        if stamp != self.stamp_ns or np.array_equal(image, self.frames[0]):
-            self.frames, self.stamp_ns = [], stamp
-            self.version += 1
-        elif image.shape != self.frames[0].shape:
+        if stamp != self.stamp_ns:
+            self._start(stamp, [])
+        else:
             first = self.frames[0].shape
-            field = "width" if image.shape[1] != first[1] else "height"
-            raise MessageError(self.topic, field,
-                               f"frame {len(self.frames)} is {image.shape[1]}x{image.shape[0]} "
-                               f"px, the set's first frame {first[1]}x{first[0]}")
+            if image.shape != first:
+                field = "width" if image.shape[1] != first[1] else "height"
+                raise MessageError(self.topic, field,
+                                   f"frame {len(self.frames)} is {image.shape[1]}x"
+                                   f"{image.shape[0]} px, the set's first frame "
+                                   f"{first[1]}x{first[0]}")
+            if np.array_equal(image, self.frames[0]):
+                self._repeated = 1
+                return
+            if self._repeated is not None:
+                k = self._repeated
+                if k < len(self.frames) and np.array_equal(image, self.frames[k]):
+                    self._repeated = k + 1
+                    return
+                self._start(stamp, self.frames[:k])
         self.frames.append(image)
         self._last_arrival = now
+
+    def _start(self, stamp: int, frames: list[np.ndarray]) -> None:
+        self.frames, self.stamp_ns = list(frames), stamp
+        self.version += 1
+        self._repeated = None
 
     def settled(self, now: float) -> bool:
         """Whether the set has frames and none arrived for ``settle_s``."""
         return (bool(self.frames) and self._last_arrival is not None
                 and now - self._last_arrival >= self.settle_s)
+
+    @property
+    def pending(self) -> int:
+        """Frames of a set not handed over by :meth:`take` yet (0: nothing new)."""
+        new = bool(self.frames) and self._taken != (self.version, len(self.frames))
+        return len(self.frames) if new else 0
+
+    def take(self) -> list[np.ndarray] | None:
+        """The set's frames if they changed since the last ``take``, else None."""
+        if not self.pending:
+            return None
+        self._taken = (self.version, len(self.frames))
+        return list(self.frames)
 
 
 def error_kind(err: MessageError) -> str:

@@ -19,18 +19,20 @@ $(ros2 pkg prefix hppf_ros)/share/hppf_ros/config/tracker.yaml`` (the declared d
 that file, so with no file the node behaves the same). With an empty ``cameras`` parameter
 it tracks what ``hppf humaneva2bag`` wrote, replayed by ``bag_player``, with no arguments.
 
-The node is thin (design.md): it declares parameters (``hppf_ros.ros.params``), converts
-messages (``hppf_ros.ros.inputs``), calls the core ``Tracker`` and publishes
-(``hppf_ros.ros.outputs``). Threads:
+The node is a thin adapter (design.md): it declares parameters (``hppf_ros.ros.params``),
+converts messages (``hppf_ros.ros.inputs``), feeds one ``hppf_ros.session.TrackSession``
+(which decides when to initialise, re-initialise after a loss or a restart, which body id
+is current, and counts) and publishes (``hppf_ros.ros.outputs``, ``/diagnostics`` from
+``hppf_ros.ros.diagnostics``). Threads:
 
 - the executor thread runs the subscription callbacks: they only feed the synchroniser
   (``hppf_ros.ros.sync``: exact by default, or C++-faithful approximate) and, for a complete
   set, convert it to a ``FrameSet`` and put it into a one-slot mailbox. A set still waiting
   when a newer one is complete is dropped and counted, so a slow tracker never builds a
   queue and the latency stays one step plus one frame set;
-- one worker thread takes the newest frame set, initialises or steps the tracker and
-  publishes every output with the frame set's stamp (``~/joints`` last, which is what
-  ``bag_player --lockstep`` waits for).
+- one worker thread takes the newest frame set, attaches its ground truth, calls
+  ``TrackSession.process`` and publishes the step with the frame set's stamp (``~/joints``
+  last, which is what ``bag_player --lockstep`` waits for).
 
 Inputs per camera ``<cam>``: ``<cam>/image_raw``, ``<cam>/camera_info`` (sensor-data QoS,
 overridable with ``qos_overrides.<topic>.subscription.*``), extrinsics from the parameters
@@ -41,13 +43,20 @@ humaneva2bag`` puts them in the bag, ``bag_player`` re-offers them) give that ca
 HumanEva's Gaussian model, the same as ``hppf track`` learns from the same bag; before
 (re)initialising the worker waits up to ``init.wait_s`` for them while the topic has a
 publisher, and takes a camera's set once no frame arrived for
-``inputs.BACKGROUND_SETTLE_S``. A camera without them keeps the adaptive model (blind for
-its first ``observe.adaptive_warmup_frames`` frame sets); frames arriving mid-track are
-used from the next (re)initialisation. ``/diagnostics`` ``background.<cam>`` says which
-model each camera uses. Initial pose:
-``/ground_truth/joints`` of the first frame set when published, else the latched
-``~/initial_pose`` (PoseArray, 15 joints), else the ``initial_pose`` parameter. After a track
-loss the tracker is re-initialised the same way and the body gets a new id (REP-155).
+``inputs.BACKGROUND_SETTLE_S`` (a looping replay's re-publication of the same frames is no
+new set). A camera without them keeps the adaptive model (blind for its first
+``observe.adaptive_warmup_frames`` frame sets); frames arriving mid-track are used from the
+next (re)initialisation. ``/diagnostics`` ``background.<cam>`` says which model each camera
+uses. Initial pose: ``/ground_truth/joints`` of the frame set (matched by stamp, waited for
+up to ``init.wait_s`` while that topic has a publisher) when ``init.use_ground_truth``, else
+the latched ``~/initial_pose`` (PoseArray, 15 joints), else the ``initial_pose`` parameter.
+After a track loss the session re-initialises the same way and the body gets a new id
+(REP-155).
+
+Restarts: a message stamped at or before the current sequence's first frame set, or more
+than ``JUMP_BACK_NS`` before its last, starts a new sequence (a looping replay, a restarted
+bag): the synchroniser is reset and the session re-initialises once (``restarts``). An older
+stamp within the sequence is a stray message, dropped and counted as out of order.
 
 Bad input (wrong encoding, step or size, uncalibrated or non-finite CameraInfo, missing
 extrinsics, duplicate or out-of-order stamps, a stopped camera) never stops the node: a
@@ -58,16 +67,16 @@ recovers.
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import sys
 import threading
 import time
-import uuid
-from collections import Counter, OrderedDict
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, TransformStamped
 from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
@@ -78,9 +87,10 @@ from hppf_ros import rep155
 from hppf_ros.camera.extrinsics import camera_pose_from_transform, optical_frame_id
 from hppf_ros.config import ConfigError
 from hppf_ros.data.messages import MessageError, header_stamp_ns, pose_array_to_joints
+from hppf_ros.frame import FrameSet
 from hppf_ros.joints import N_JOINTS
 from hppf_ros.model.kinematics import forward_kinematics
-from hppf_ros.ros import outputs, qos
+from hppf_ros.ros import diagnostics, outputs, qos
 from hppf_ros.ros.inputs import (
     BackgroundCollector,
     FrameAssembler,
@@ -93,7 +103,7 @@ from hppf_ros.ros.inputs import (
 from hppf_ros.ros.mailbox import LatestSlot
 from hppf_ros.ros.params import declare_core, declare_extrinsics, declare_node
 from hppf_ros.ros.sync import ApproximateTimeSynchronizer, ExactTimeSynchronizer, SyncedSet
-from hppf_ros.tracker import Tracker
+from hppf_ros.session import Step, TrackSession
 
 NODE_NAME = "hppf_tracker"
 GROUND_TRUTH_TOPIC = "/ground_truth/joints"
@@ -101,33 +111,10 @@ GROUND_TRUTH_TOPIC = "/ground_truth/joints"
 DISCOVERY_SETTLE_S = 1.0
 #: A camera silent this long while the others deliver counts as stopped.
 CAMERA_STOPPED_S = 2.0
-#: Stamps further back than this from the newest set reset the sync (a looping replay).
+#: A stamp this much before the sequence's newest set restarts it even inside its span.
 JUMP_BACK_NS = 1_000_000_000
 _GT_KEEP = 200
 _IMAGE_TOPIC = re.compile(r"^/([^/]+)/image_raw$")
-
-
-_BODY_ID = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
-
-
-def new_body_id() -> str:
-    """A REP-155 body id: the first 5 hex digits of a uuid4 (not from the filter's RNG).
-
-    A ROS name token must not start with a digit, so uuids whose hex starts with one are
-    skipped (6 in 16 start with a-f).
-    """
-    while True:
-        token = uuid.uuid4().hex[:5]
-        if token[0].isalpha():
-            return token
-
-
-def check_body_id(body_id: str) -> str:
-    """``body_id`` if it can be a ROS name token (``/humans/bodies/<id>/...``)."""
-    if not _BODY_ID.match(body_id):
-        raise ConfigError(f"body_id: {body_id!r} is not a ROS name token (a letter, then "
-                          f"letters, digits or '_')")
-    return body_id
 
 
 class TrackerNode(Node):
@@ -137,34 +124,27 @@ class TrackerNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self.config = declare_core(self)
         self.params = declare_node(self)
-        self.tracker = Tracker(self.config)
+        self.session = TrackSession(self.config, init_source="auto", reacquire=True,
+                                    body_id=self.params.body_id or None)
+        if self.params.initial_pose:
+            self.session.set_initial_pose(
+                np.array(self.params.initial_pose).reshape(N_JOINTS, 3),
+                "parameter initial_pose")
         self.log = self.get_logger()
         self._lock = threading.Lock()
-        self._slot: LatestSlot[tuple[Any, float]] = LatestSlot()
+        self._slot: LatestSlot[tuple[FrameSet, float]] = LatestSlot()
         self._warned: dict[str, float] = {}
-        self.skipped: Counter[str] = Counter()
-        self.processed = 0
-        self.initialisations = 0
-        self.track_losses = 0
-        self._latencies_ms: list[float] = []
-        self._process_times: list[float] = []
-        self._last_estimate: Any = None
+        self._times = diagnostics.StepTimes()
         self._ground_truth: OrderedDict[int, np.ndarray] = OrderedDict()
-        self._initial_pose_msg: np.ndarray | None = None
-        self._needs_init = True
-        self._reset_markers = True
-        self.body_id = check_body_id(self.params.body_id) if self.params.body_id else \
-            new_body_id()
         self._joint_pub = None
         self._joint_pub_id = ""
         self.cameras: list[str] = []
         self.assembler: FrameAssembler | None = None
         self.sync: Any = None
-        self._last_set_stamp: int | None = None
+        self._sequence: tuple[int, int] | None = None  # (first, last) set stamp [ns]
         self._last_message: dict[str, float] = {}
         self._overlay_pubs: dict[str, Any] = {}
         self._backgrounds: dict[str, BackgroundCollector] = {}
-        self._background_used: dict[str, tuple[int, int]] = {}  # cam -> (version, frames)
 
         self.markers_pub = self.create_publisher(MarkerArray, "~/markers", qos.OUTPUT_QOS)
         self.joints_pub = self.create_publisher(PoseArray, "~/joints", qos.OUTPUT_QOS)
@@ -195,6 +175,11 @@ class TrackerNode(Node):
                                         daemon=True)
         self._worker.start()
 
+    @property
+    def body_id(self) -> str:
+        """The current body's REP-155 id (the session's)."""
+        return self.session.body_id
+
     # ---------------------------------------------------------------- set-up
 
     def _discover_cameras(self) -> None:
@@ -212,16 +197,18 @@ class TrackerNode(Node):
             self.log.info(f"cameras discovered: {found}")
             self._start_inputs(found)
 
+    def _new_sync(self) -> Any:
+        n = 2 * len(self.cameras)
+        if self.params.sync_mode == "exact":
+            return ExactTimeSynchronizer(n, self.params.sync_queue_size, self._on_set)
+        return ApproximateTimeSynchronizer(
+            n, self.params.sync_queue_size, self._on_set,
+            max_interval_ns=int(round(self.params.sync_slop_s * 1e9)))
+
     def _start_inputs(self, cameras: list[str]) -> None:
         self.cameras = list(cameras)
         self.assembler = FrameAssembler(self.cameras, self.params.world_frame)
-        n = 2 * len(self.cameras)
-        if self.params.sync_mode == "exact":
-            self.sync = ExactTimeSynchronizer(n, self.params.sync_queue_size, self._on_set)
-        else:
-            self.sync = ApproximateTimeSynchronizer(
-                n, self.params.sync_queue_size, self._on_set,
-                max_interval_ns=int(round(self.params.sync_slop_s * 1e9)))
+        self.sync = self._new_sync()
         overrides = QoSOverridingOptions.with_default_policies()
         for i, cam in enumerate(self.cameras):
             pose = declare_extrinsics(self, cam)
@@ -261,24 +248,30 @@ class TrackerNode(Node):
             self.log.warning(text)
 
     def _skip(self, kind: str, text: str) -> None:
+        """Count a frame set skipped before the session saw it (in the session's counters)."""
         with self._lock:
-            self.skipped[kind] += 1
-        self.warn(kind, f"{text} (frame set skipped; {self.skipped[kind]} so far)")
+            count = self.session.count_skip(kind)
+        self.warn(kind, f"{text} (frame set skipped; {count} so far)")
 
     # ---------------------------------------------------------------- callbacks
+
+    def _starts_sequence(self, stamp: int) -> bool:
+        """Whether a message stamped ``stamp`` [ns] belongs to a new sequence (see module)."""
+        if self._sequence is None:
+            return False
+        first, last = self._sequence
+        return stamp < last and (stamp <= first or stamp + JUMP_BACK_NS < last)
 
     def _on_input(self, index: int, msg: Any) -> None:
         topic = self._input_topic(index)
         self._last_message[topic] = time.monotonic()
         stamp = header_stamp_ns(msg)
-        if self._last_set_stamp is not None and stamp + JUMP_BACK_NS < self._last_set_stamp:
-            self.warn("clock_jump", f"{topic}: field 'header.stamp' jumped back by "
-                      f"{(self._last_set_stamp - stamp) / 1e9:.3f} s; restarting sync and track")
+        if self._starts_sequence(stamp):
+            self.log.info(f"{topic}: field 'header.stamp' went back to {stamp} ns, before "
+                          f"the frame sets so far: a new sequence (sync reset, one "
+                          f"re-initialisation)")
             self.sync.reset()
-            self._last_set_stamp = None
-            with self._lock:
-                self.skipped["clock_jump"] += 1
-                self._needs_init = True
+            self._sequence = None
         before = self.sync.statistics
         self.sync.add(index, stamp, msg)
         after = self.sync.statistics
@@ -292,7 +285,8 @@ class TrackerNode(Node):
 
     def _on_set(self, synced: SyncedSet) -> None:
         """A complete set: convert and hand over (no tracking here)."""
-        self._last_set_stamp = synced.stamp_ns
+        first = synced.stamp_ns if self._sequence is None else self._sequence[0]
+        self._sequence = (first, synced.stamp_ns)
         images, infos = synced.messages[0::2], synced.messages[1::2]
         try:
             frame_set = self.assembler.assemble(synced.stamp_ns, images, infos)
@@ -335,8 +329,10 @@ class TrackerNode(Node):
         except MessageError as err:
             self.warn("ground_truth", str(err))
             return
+        stamp = header_stamp_ns(msg)
         with self._lock:
-            self._ground_truth[header_stamp_ns(msg)] = joints
+            self._ground_truth[stamp] = joints
+            self._ground_truth.move_to_end(stamp)  # a replay's second pass is the newest
             while len(self._ground_truth) > _GT_KEEP:
                 self._ground_truth.popitem(last=False)
 
@@ -348,31 +344,9 @@ class TrackerNode(Node):
             self.warn("initial_pose", str(err))
             return
         with self._lock:
-            self._initial_pose_msg = joints
+            self.session.set_initial_pose(joints, "~/initial_pose")
 
     # ---------------------------------------------------------------- the worker
-
-    def _initial_pose(self, stamp_ns: int) -> tuple[np.ndarray, str] | None:
-        """The pose to (re)initialise at, waiting up to ``init.wait_s`` for ground truth."""
-        deadline = time.monotonic() + self.params.init_wait_s
-        while not self._slot.closed:
-            gt_publisher = (self.params.init_use_ground_truth
-                            and self.count_publishers(GROUND_TRUTH_TOPIC) > 0)
-            with self._lock:
-                if self.params.init_use_ground_truth and stamp_ns in self._ground_truth:
-                    return self._ground_truth[stamp_ns], GROUND_TRUTH_TOPIC
-                fallback = None
-                if self._initial_pose_msg is not None:
-                    fallback = self._initial_pose_msg, "~/initial_pose"
-                elif self.params.initial_pose:
-                    fallback = (np.array(self.params.initial_pose).reshape(N_JOINTS, 3),
-                                "parameter initial_pose")
-            if fallback is not None and not gt_publisher:
-                return fallback
-            if time.monotonic() >= deadline:
-                return fallback
-            time.sleep(0.01)
-        return None
 
     def _run(self) -> None:
         while not self._slot.closed:
@@ -383,100 +357,113 @@ class TrackerNode(Node):
             try:
                 self._process(frame_set, arrived)
             except Exception as err:  # noqa: BLE001 - one bad set must not end the node
-                self._needs_init = True
+                with self._lock:
+                    self.session.state = "reacquiring"  # the filter's state is unknown now
                 self._skip("tracker_error", f"tracker failed on frame set "
                            f"{frame_set.stamp_ns}: {type(err).__name__}: {err}")
+
+    def _wait(self, ready: Any) -> bool:
+        """Poll ``ready()`` every 10 ms for up to ``init.wait_s``; its last answer."""
+        deadline = time.monotonic() + self.params.init_wait_s
+        while not ready() and not self._slot.closed:
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.01)
+        return True
+
+    def _with_ground_truth(self, frame_set: FrameSet) -> FrameSet:
+        """``frame_set`` with its ``/ground_truth/joints`` pose, if one came for its stamp.
+
+        Only a frame set that (re)initialises waits for it (up to ``init.wait_s``, while
+        the topic has a publisher); the others take what is there.
+        """
+        stamp = frame_set.stamp_ns
+
+        def arrived() -> bool:
+            with self._lock:
+                return stamp in self._ground_truth
+
+        if self.session.needs_pose and self.count_publishers(GROUND_TRUTH_TOPIC) > 0:
+            self._wait(arrived)
+        with self._lock:
+            joints = self._ground_truth.get(stamp)
+        return frame_set if joints is None else dataclasses.replace(frame_set,
+                                                                    ground_truth=joints)
 
     def _use_backgrounds(self) -> None:
         """Before (re)initialising: wait for announced background frames, hand new sets over.
 
         The tracker learns its Gaussian model from them at initialisation. Waits up to
         ``init.wait_s`` while a camera's ``<cam>/background`` has a publisher but its set
-        has not settled. A set the tracker already has is not given again, so a
+        has not settled. A set already handed over is not given again, so a
         re-initialisation keeps the models as they are (frames that joined a set late, or a
         new set, are given at the next one).
         """
-        deadline = time.monotonic() + self.params.init_wait_s
         waiting: list[str] = []
-        while not self._slot.closed:
+
+        def settled() -> bool:
             announced = {cam: self.count_publishers(c.topic) > 0
                          for cam, c in self._backgrounds.items()}
             now = time.monotonic()
             with self._lock:
-                waiting = [cam for cam, c in self._backgrounds.items()
-                           if not c.settled(now) and (announced[cam] or c.frames)]
-            if not waiting or now >= deadline:
-                break
-            time.sleep(0.01)
-        if waiting:
+                waiting[:] = [cam for cam, c in self._backgrounds.items()
+                              if not c.settled(now) and (announced[cam] or c.frames)]
+            return not waiting
+
+        if not self._wait(settled):
             self.warn("background.wait", f"background frames of {waiting} not complete within "
                       f"init.wait_s = {self.params.init_wait_s} s; using what arrived")
-        with self._lock:
-            fresh = {cam: (c.version, list(c.frames)) for cam, c in self._backgrounds.items()
-                     if c.frames and self._background_used.get(cam) != (c.version, len(c.frames))}
-        for cam, (version, frames) in fresh.items():
-            self.tracker.set_background(cam, frames)
+        for cam, collector in self._backgrounds.items():
             with self._lock:
-                self._background_used[cam] = (version, len(frames))
-            self.log.info(f"camera {cam}: Gaussian background model from {len(frames)} "
-                          f"frame(s) of {self._backgrounds[cam].topic}")
+                frames = collector.take()
+            if frames is not None:
+                self.session.set_background(cam, frames)
+                self.log.info(f"camera {cam}: Gaussian background model from {len(frames)} "
+                              f"frame(s) of {collector.topic}")
 
-    def _process(self, frame_set: Any, arrived: float) -> None:
-        if self._needs_init:
+    def _process(self, frame_set: FrameSet, arrived: float) -> None:
+        if self.params.init_use_ground_truth:
+            frame_set = self._with_ground_truth(frame_set)
+        if self.session.needs_pose:
             self._use_backgrounds()
-            found = self._initial_pose(frame_set.stamp_ns)
-            if found is None:
-                self._skip("initial_pose.missing",
-                           f"frame set {frame_set.stamp_ns}: no initial pose "
-                           f"({GROUND_TRUTH_TOPIC}, ~/initial_pose or the initial_pose "
-                           f"parameter) within init.wait_s = {self.params.init_wait_s} s")
-                return
-            pose, source = found
-            if self.tracker.shape is None:
-                estimate = self.tracker.initialise(frame_set, pose)
-            else:
-                estimate = self.tracker.reinitialise(frame_set, pose)
-            self._needs_init = False
-            self.initialisations += 1
-            self.log.info(f"body {self.body_id}: initialised from {source} at stamp "
+        step = self.session.process(frame_set)
+        if step.estimate is None:
+            self.warn(step.reason, f"frame set {frame_set.stamp_ns}: no initial pose "
+                      f"({GROUND_TRUTH_TOPIC}, ~/initial_pose or the initial_pose parameter)"
+                      f" (frame set skipped; {self.session.counters.skipped[step.reason]} "
+                      f"so far)")
+            return
+        if step.event == "initialised":
+            self.log.info(f"body {step.body_id}: initialised from {step.source} at stamp "
                           f"{frame_set.stamp_ns}")
-        else:
-            estimate = self.tracker.step(frame_set)
-        self._publish(frame_set, estimate)
-        now = time.monotonic()
+        self._publish(step)
         with self._lock:
-            self.processed += 1
-            self._last_estimate = estimate
-            self._latencies_ms.append((now - arrived) * 1e3)
-            self._process_times.append(now)
-            del self._latencies_ms[:-100]
-            del self._process_times[:-100]
-        if estimate.lost:
-            self.track_losses += 1
-            self.warn("lost", f"body {self.body_id}: track lost at stamp {frame_set.stamp_ns} "
-                      f"(confidence {estimate.confidence:.3g}); re-initialising with a new id")
-            self.body_id = new_body_id()
-            self._reset_markers = True
-            self._needs_init = True
+            self._times.add(arrived, time.monotonic())
+        if self.session.state == "lost":
+            self.warn("lost", f"body {step.body_id}: track lost at stamp {frame_set.stamp_ns} "
+                      f"(confidence {step.estimate.confidence:.3g}); re-initialising with a "
+                      f"new id")
 
-    def _joint_states_publisher(self) -> Any:
-        if self._joint_pub is None or self._joint_pub_id != self.body_id:
+    def _joint_states_publisher(self, body_id: str) -> Any:
+        if self._joint_pub is None or self._joint_pub_id != body_id:
             if self._joint_pub is not None:
                 self.destroy_publisher(self._joint_pub)
             self._joint_pub = self.create_publisher(
-                JointState, rep155.joint_states_topic(self.body_id), qos.OUTPUT_QOS)
-            self._joint_pub_id = self.body_id
+                JointState, rep155.joint_states_topic(body_id), qos.OUTPUT_QOS)
+            self._joint_pub_id = body_id
         return self._joint_pub
 
-    def _publish(self, frame_set: Any, estimate: Any) -> None:
-        stamp, world, body = frame_set.stamp_ns, self.params.world_frame, self.body_id
-        pose = forward_kinematics(estimate.params, self.tracker.shape)
-        self._joint_states_publisher().publish(
+    def _publish(self, step: Step) -> None:
+        """Every output of one step, stamped with its frame set; ``~/joints`` last."""
+        frame_set, estimate, body = step.frame_set, step.estimate, step.body_id
+        stamp, world = frame_set.stamp_ns, self.params.world_frame
+        shape = self.session.tracker.shape
+        pose = forward_kinematics(estimate.params, shape)
+        self._joint_states_publisher(body).publish(
             outputs.joint_state(estimate.params, stamp, world, body))
         self.markers_pub.publish(outputs.markers(
-            estimate.joints15, pose, self.tracker.shape, estimate.part_confidence, stamp,
-            world, body, reset=self._reset_markers))
-        self._reset_markers = False
+            estimate.joints15, pose, shape, estimate.part_confidence, stamp, world, body,
+            reset=step.new_body))
         self.body_pose_pub.publish(outputs.body_pose(estimate.params, stamp, world, body))
         self.primitives_pub.publish(outputs.action_primitives(estimate.action_primitives,
                                                               stamp, body))
@@ -484,8 +471,7 @@ class TrackerNode(Node):
             pub = self._overlay_pubs.get(view.name)
             if pub is not None and pub.get_subscription_count() > 0:
                 pub.publish(outputs.overlay(view.image, view.camera, estimate.joints15, pose,
-                                            self.tracker.shape, stamp,
-                                            optical_frame_id(view.name)))
+                                            shape, stamp, optical_frame_id(view.name)))
         self.joints_pub.publish(outputs.joints_pose_array(estimate.joints15, stamp, world))
 
     # ---------------------------------------------------------------- diagnostics
@@ -504,67 +490,44 @@ class TrackerNode(Node):
                 stopped.append(topic)
         return stopped
 
-    def diagnostic_values(self) -> list[tuple[str, str]]:
-        """The ``/diagnostics`` key/values (also what the tests read)."""
-        with self._lock:
-            latencies = list(self._latencies_ms)
-            times = list(self._process_times)
-            skipped = dict(self.skipped)
-            estimate = self._last_estimate
-            processed = self.processed
-        rate = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 and \
-            times[-1] > times[0] else 0.0
-        values = [
-            ("body_id", self.body_id),
-            ("cameras", ",".join(self.cameras)),
-            ("frame_sets.processed", str(processed)),
-            ("frame_sets.dropped", str(self._slot.dropped)),
-            ("frame_sets.skipped", str(sum(skipped.values()))),
-            ("frame_sets.incomplete",
-             str(self.sync.statistics.incomplete_sets if self.sync else 0)),
-            ("initialisations", str(self.initialisations)),
-            ("track_losses", str(self.track_losses)),
-            ("rate_hz", f"{rate:.3f}"),
-            ("latency_ms.last", f"{latencies[-1]:.1f}" if latencies else "nan"),
-            ("latency_ms.max", f"{max(latencies):.1f}" if latencies else "nan"),
-            ("confidence", f"{estimate.confidence:.6g}" if estimate is not None else "nan"),
-            ("stopped_inputs", ",".join(self._stopped_cameras())),
-        ]
-        values += [(f"background.{cam}", self._background_model(cam)) for cam in self.cameras]
-        values += [(f"skipped.{k}", str(v)) for k, v in sorted(skipped.items())]
-        if self.sync is not None:
-            names = [self._input_topic(i) for i in range(2 * len(self.cameras))]
-            values += [(f"sync.{k}", v) for k, v in self.sync.statistics.key_values(names)]
-        return values
-
-    def _background_model(self, camera: str) -> str:
-        """``gaussian (N frames)`` or ``adaptive`` [``, N frames pending`` until re-init]."""
-        with self._lock:
-            used = self._background_used.get(camera)
-            collector = self._backgrounds.get(camera)
-            pending = (len(collector.frames) if collector is not None and collector.frames
-                       and used != (collector.version, len(collector.frames)) else 0)
-        text = "adaptive" if used is None else f"gaussian ({used[1]} frames)"
+    def _background_text(self, camera: str) -> str:
+        """The session's model of ``camera`` [``, N frames pending`` until re-init]."""
+        pending = self._backgrounds[camera].pending if camera in self._backgrounds else 0
+        text = self.session.background_model(camera)
         return text + (f", {pending} frames pending" if pending else "")
 
+    def snapshot(self) -> diagnostics.NodeSnapshot:
+        """What ``/diagnostics`` reports now (also what the tests read)."""
+        session = self.session
+        with self._lock:
+            estimate = session.last_estimate
+            names = [self._input_topic(i) for i in range(2 * len(self.cameras))]
+            return diagnostics.NodeSnapshot(
+                body_id=session.body_id, state=session.state, cameras=list(self.cameras),
+                counters=dataclasses.replace(session.counters),
+                skipped=dict(session.counters.skipped), dropped=self._slot.dropped,
+                incomplete=self.sync.statistics.incomplete_sets if self.sync else 0,
+                times=self._times.values(),
+                confidence=None if estimate is None else estimate.confidence,
+                lost=estimate is not None and estimate.lost,
+                stopped=self._stopped_cameras(),
+                backgrounds={cam: self._background_text(cam) for cam in self.cameras},
+                sync=self.sync.statistics.key_values(names) if self.sync else [])
+
+    def diagnostic_values(self) -> list[tuple[str, str]]:
+        """The ``/diagnostics`` key/values."""
+        return diagnostics.values(self.snapshot())
+
     def _publish_diagnostics(self) -> None:
-        values = self.diagnostic_values()
-        stopped = self._stopped_cameras()
-        for topic in stopped:
+        snap = self.snapshot()
+        for topic in snap.stopped:
             self.warn(f"stopped.{topic}", f"{topic}: no message for more than "
                       f"{CAMERA_STOPPED_S:g} s while other inputs deliver")
-        lost = self._last_estimate is not None and self._last_estimate.lost
-        if not self.cameras:
-            level, text = DiagnosticStatus.WARN, "waiting for camera topics"
-        elif stopped or lost or self._needs_init:
-            level = DiagnosticStatus.WARN
-            text = ("inputs stopped: " + ", ".join(stopped)) if stopped else (
-                "track lost" if lost else "waiting for an initial pose")
-        else:
-            level, text = DiagnosticStatus.OK, "tracking"
+        level, text = diagnostics.status(snap)
         stamp = self.get_clock().now().nanoseconds
         self.diag_pub.publish(outputs.diagnostics(
-            stamp, f"{NODE_NAME}: tracking", self.body_id, level, text, values))
+            stamp, f"{NODE_NAME}: tracking", snap.body_id, level, text,
+            diagnostics.values(snap)))
 
     def stop(self) -> None:
         """End the worker thread after its current step (call before ``destroy_node``).
