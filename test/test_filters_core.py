@@ -33,6 +33,7 @@ from hppf_ros.filters import (
     survival_rate,
 )
 from hppf_ros.filters.base import Evaluations, StageTimer
+from hppf_ros.filters.counting import CountingLikelihood
 from hppf_ros.filters.refine import refine_evaluations
 from hppf_ros.filters.resampling import survivors_mask
 from hppf_ros.model.kinematics import joint_positions
@@ -91,8 +92,7 @@ def test_partitions_resample_independently_crossover_mixes_limbs():
     cloud[:50, ra[0]] += 1.2
     cloud[50:, la[0]] += 1.2
     carried = np.zeros((100, len(PARTITIONS)))
-    out = f.run_level(cloud, 2, None, np.random.default_rng(0), carried,
-                      Evaluations(), StageTimer())
+    out = f.run_level(cloud, 2, None, np.random.default_rng(0), carried, StageTimer())
     good_left = np.isclose(out[:, la[0]], target[la[0]])
     good_right = np.isclose(out[:, ra[0]], target[ra[0]])
     # No input particle had both arms right; after the level almost every particle does.
@@ -112,8 +112,7 @@ def test_last_partition_of_a_level_nudges_level_one_columns():
                                               diffusion_head_rad=0.0))
     cloud = np.repeat(target[None], 50, axis=0)
     carried = np.zeros((50, len(PARTITIONS)))
-    out = f.run_level(cloud, 2, None, np.random.default_rng(0), carried,
-                      Evaluations(), StageTimer())
+    out = f.run_level(cloud, 2, None, np.random.default_rng(0), carried, StageTimer())
     torso = PARTITION_INDEX["torso"]
     assert np.abs(out[:, torso] - target[torso]).max() > 1e-3       # level-1 columns moved
     assert np.abs(out[:, torso] - target[torso]).max() < 0.1        # ... slightly
@@ -132,9 +131,8 @@ def test_level_one_weighs_its_extra_parts_and_keeps_particles_whole():
     hip = PARAM_INDEX["left_hip_flexion"]
     cloud[:, hip] += np.linspace(-0.6, 0.6, 100)        # the torso alone cannot tell these
     carried = np.zeros((100, len(PARTITIONS)))
-    count = Evaluations()
-    out = f.run_level(cloud, 1, None, np.random.default_rng(0), carried, count, StageTimer())
-    assert count.part == 100 * 4                        # torso + head + two thighs
+    out = f.run_level(cloud, 1, None, np.random.default_rng(0), carried, StageTimer())
+    assert f.likelihood.evaluations == Evaluations(part=100 * 4)  # torso + head + two thighs
     # every output row is a whole input row (no torso of one with the thigh of another)
     rows = [np.flatnonzero((cloud == r).all(axis=1)) for r in out]
     assert all(len(r) == 1 for r in rows)
@@ -153,8 +151,7 @@ def test_level_nudge_resamples_level_one_columns_by_all_partitions_of_the_level(
     rx = PARAM_INDEX["root_x"]
     cloud[:, rx] += np.linspace(-0.1, 0.1, 100)
     carried = np.zeros((100, len(PARTITIONS)))
-    out = f.run_level(cloud, 3, None, np.random.default_rng(0), carried,
-                      Evaluations(), StageTimer())
+    out = f.run_level(cloud, 3, None, np.random.default_rng(0), carried, StageTimer())
     both = f.last_log_weights["left_leg"] + f.last_log_weights["right_leg"]
     keep = survivors_mask(np.exp(both - both.max()), 0.8)
     source = np.abs(out[:, rx, None] - cloud[None, :, rx]).argmin(axis=1)
@@ -281,3 +278,38 @@ def test_drift_moves_root_xy_by_the_mean_velocity_of_the_last_frames():
     assert drift(particles, history[:1], 1.0, 3) is particles
     with pytest.raises(ValueError, match="velocity_frames"):
         drift(particles, history, 1.0, 0)
+
+
+def test_counting_likelihood_counts_each_call_and_passes_the_values_through():
+    target = standing()
+    inner = JointLikelihood(SHAPE, target)
+    counted = CountingLikelihood(inner)
+    rng = np.random.default_rng(5)
+    particles = target + rng.normal(0.0, 0.05, (7, 24))
+    np.testing.assert_array_equal(counted.log_parts(particles, np.array([0, 3, 9])),
+                                  inner.log_parts(particles, np.array([0, 3, 9])))
+    assert counted.evaluations == Evaluations(part=7 * 3)
+    np.testing.assert_array_equal(counted.log_partition(particles, "left_leg"),
+                                  inner.log_partition(particles, "left_leg"))
+    assert counted.evaluations == Evaluations(part=7 * 3 + 7 * 2)   # thigh and shin
+    np.testing.assert_array_equal(counted.log_global(particles), inner.log_global(particles))
+    assert counted.evaluations == Evaluations(part=35, body=7)
+    # only the counted interface is forwarded: nothing is evaluated behind the count
+    with pytest.raises(AttributeError):
+        counted._part_distances(particles)
+
+
+def test_a_replaced_likelihood_is_still_counted():
+    """The speed bench swaps the filter's likelihood for a per-particle one."""
+    target = standing()
+    f = make_filter("sir", FilterConfig(), JointLikelihood(SHAPE, target),
+                    MotionModel(None, MotionConfig()), SHAPE, 30)
+    f.initialise(target)
+    f.step(None, np.random.default_rng(0))
+    replacement = JointLikelihood(SHAPE, target)
+    f.likelihood = replacement
+    res = f.step(None, np.random.default_rng(1))
+    expected = evaluations_per_frame("sir", 30) + refine_evaluations(f.config)
+    assert res.evaluations == expected
+    assert replacement.calls == {"parts": expected.part, "global": expected.body}
+    assert f.total == expected + expected

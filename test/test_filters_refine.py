@@ -22,7 +22,7 @@ from filter_fixtures import JointLikelihood
 from likelihood_scene import SHAPE, render_scene, ring_cameras, true_pose
 
 from hppf_ros.config import FilterConfig, MotionConfig
-from hppf_ros.filters import Evaluations, make_filter
+from hppf_ros.filters import CountingLikelihood, Evaluations, make_filter
 from hppf_ros.filters.refine import (
     candidates_around,
     check_refine,
@@ -68,8 +68,8 @@ def test_refinement_recovers_a_displaced_pelvis_and_knee_on_rendered_views(scene
     start[PARAM_INDEX["root_y"]] -= 0.025
     start[PARAM_INDEX["left_knee_flexion"]] += 0.12
     config = FilterConfig(refine_columns=ROOT_LEGS, refine_rounds=3)
-    count = Evaluations()
-    out = refine(start, scene_likelihood, config, count)
+    counted = CountingLikelihood(scene_likelihood)
+    out = refine(start, counted, config)
     for name, before in (("root_x", 0.035), ("root_y", 0.025), ("left_knee_flexion", 0.12)):
         after = abs(out.params[PARAM_INDEX[name]] - truth[PARAM_INDEX[name]])
         assert after < 0.4 * before, (name, after)
@@ -81,24 +81,24 @@ def test_refinement_recovers_a_displaced_pelvis_and_knee_on_rendered_views(scene
     assert score[1] > score[0]
     np.testing.assert_allclose(out.log_parts, parts[1], rtol=1e-9)
     assert out.log_global == pytest.approx(glob[1])
-    assert count == refine_evaluations(config) == Evaluations(part=510, body=51)
+    # 3 rounds x (1 + 8 columns x 2 nonzero offsets) poses, all ten parts and G each
+    assert counted.evaluations == refine_evaluations(config) == Evaluations(part=510, body=51)
 
 
 def test_refinement_keeps_a_pose_that_is_already_the_best_candidate(scene_likelihood):
     """From the truth every +-4 cm / +-2.4 cm pelvis move scores lower: the pose stays."""
     truth = true_pose()
-    out = refine(truth, scene_likelihood, FilterConfig(refine_columns=["root_x", "root_y"]),
-                 Evaluations())
+    out = refine(truth, scene_likelihood, FilterConfig(refine_columns=["root_x", "root_y"]))
     np.testing.assert_array_equal(out.params, truth)
 
 
 def test_refinement_off_returns_the_pose_unevaluated():
     lik = JointLikelihood(SHAPE, true_pose())
-    count = Evaluations()
-    out = refine(true_pose() + 0.01, lik, FilterConfig(refine_columns=[]), count)
+    counted = CountingLikelihood(lik)
+    out = refine(true_pose() + 0.01, counted, FilterConfig(refine_columns=[]))
     np.testing.assert_array_equal(out.params, true_pose() + 0.01)
     assert out.log_parts is None and out.log_global is None
-    assert count == Evaluations() == refine_evaluations(FilterConfig(refine_rounds=0,
+    assert counted.evaluations == Evaluations() == refine_evaluations(FilterConfig(refine_rounds=0,
                                                                      refine_columns=[]))
     assert lik.calls == {"parts": 0, "global": 0}
 

@@ -14,25 +14,29 @@
 
 """Particle filters on one shared likelihood: the HPPF and the APF and SIR baselines.
 
-They share :mod:`.base` (interfaces, counters, the near-the-mode estimate) and
-:mod:`.resampling`, and differ only in their schedule of levels, layers and partitions.
-:func:`make_filter` builds one by name.
+They share :mod:`.protocols` (the likelihood, motion and filter interfaces and the result
+types), :mod:`.counting` (the one place evaluations are counted), :mod:`.base` (the
+near-the-mode estimate, the drift, the step with its refinement) and :mod:`.resampling`,
+and differ only in their schedule of levels, layers and partitions. :func:`make_filter`
+builds one by name.
 """
 
 from __future__ import annotations
 
 from hppf_ros.config import FilterConfig
 from hppf_ros.filters.apf import APF, anneal_beta, survival_rate
-from hppf_ros.filters.base import (
+from hppf_ros.filters.base import ParticleFilter, estimate_near_mode
+from hppf_ros.filters.budget import ALGORITHMS, evaluations_per_frame, particles_for_budget
+from hppf_ros.filters.counting import CountingLikelihood
+from hppf_ros.filters.hppf import HPPF
+from hppf_ros.filters.protocols import (
     Evaluations,
+    Filter,
     FilterResult,
     Likelihood,
     Motion,
-    ParticleFilter,
-    estimate_near_mode,
+    Refined,
 )
-from hppf_ros.filters.budget import ALGORITHMS, evaluations_per_frame, particles_for_budget
-from hppf_ros.filters.hppf import HPPF
 from hppf_ros.filters.sir import SIR
 from hppf_ros.model.shape import BodyShape
 
@@ -50,6 +54,7 @@ def make_filter(algorithm: str, config: FilterConfig, likelihood: Likelihood, mo
     return cls(config, likelihood, motion, shape, n_particles)
 
 
-__all__ = ["ALGORITHMS", "APF", "HPPF", "SIR", "Evaluations", "FilterResult", "Likelihood",
-           "Motion", "ParticleFilter", "anneal_beta", "estimate_near_mode",
-           "evaluations_per_frame", "make_filter", "particles_for_budget", "survival_rate"]
+__all__ = ["ALGORITHMS", "APF", "HPPF", "SIR", "CountingLikelihood", "Evaluations", "Filter",
+           "FilterResult", "Likelihood", "Motion", "ParticleFilter", "Refined", "anneal_beta",
+           "estimate_near_mode", "evaluations_per_frame", "make_filter", "particles_for_budget",
+           "survival_rate"]

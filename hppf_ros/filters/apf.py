@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hppf_ros.filters.base import Evaluations, FilterResult, ParticleFilter, StageTimer
+from hppf_ros.filters.base import FilterResult, ParticleFilter, StageTimer
 from hppf_ros.filters.resampling import effective_sample_size, systematic
 from hppf_ros.model.params import N_PARAMS
 
@@ -82,7 +82,6 @@ class APF(ParticleFilter):
     def _step(self, history: np.ndarray | None, rng: np.random.Generator) -> FilterResult:
         cfg = self.config
         timer = StageTimer()
-        count = Evaluations()
         particles = self.particles
         betas, rates = [], []
         for m in range(cfg.apf_layers):
@@ -94,7 +93,7 @@ class APF(ParticleFilter):
                         particles, _ALL_COLUMNS, history, rng,
                         diffusion_scale=cfg.apf_diffusion_decay ** m)
             with timer("likelihood"):
-                log_l = self.body_log_likelihood(particles, count)
+                log_l = self.body_log_likelihood(particles)
             with timer("resampling"):
                 beta = anneal_beta(log_l, cfg.apf_survival_target, cfg.apf_beta_max)
                 log_w = beta * log_l
@@ -105,6 +104,5 @@ class APF(ParticleFilter):
         params, best, n_close = self.finish(particles, log_w, timer)
         with timer("resampling"):
             self.particles = particles[systematic(np.exp(log_w - log_w.max()), rng)]
-        return FilterResult(params=params, best=best, n_close=n_close, evaluations=count,
-                            timings_ms=timer.ms,
+        return FilterResult(params=params, best=best, n_close=n_close, timings_ms=timer.ms,
                             diagnostics={"beta": betas, "survival_rate": rates})

@@ -12,26 +12,22 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""What every filter shares: the likelihood/motion interfaces, counters, the estimate, a step.
+"""What every filter shares: the counted likelihood, the estimate, the drift, a step.
 
 The three filters (HPPF, APF, SIR) differ only in their *schedule*: which columns are moved,
 which likelihood is asked for which particles, and how often the cloud is resampled. Every
 number they compute comes from the same places: one likelihood object
-(:class:`Likelihood`, implemented by ``hppf_ros.likelihood.BodyLikelihood``), one motion
-model (``hppf_ros.motion.MotionModel``), the resamplers of
-:mod:`hppf_ros.filters.resampling`, the prior of the parameter table and the estimate of
-this module (:func:`estimate_near_mode`). That is the ``particles`` library habit: the model
-is separate from the algorithm.
+(:class:`~hppf_ros.filters.protocols.Likelihood`, implemented by
+``hppf_ros.likelihood.BodyLikelihood``, counted by
+:class:`~hppf_ros.filters.counting.CountingLikelihood`), one motion model
+(``hppf_ros.motion.MotionModel``), the resamplers of :mod:`hppf_ros.filters.resampling`,
+the prior of the parameter table and the estimate of this module
+(:func:`estimate_near_mode`). That is the ``particles`` library habit: the model is
+separate from the algorithm.
 
 Weights are handled as logs (``log prior + log likelihood``) and exponentiated only after
 subtracting their maximum, because a product of 10 parts x 4 cameras of ``exp(-x / s)``
 terms easily leaves float range.
-
-Evaluation accounting (:class:`Evaluations`): ``part`` counts (particle, body part)
-likelihood values asked for, ``body`` counts whole-particle global-likelihood values. One
-HPPF frame with P particles costs ``10 P`` part and ``P`` body evaluations (every part is
-weighed once, at its level, plus the global evaluation), the same as one APF layer or one
-SIR step with P particles, so equal budgets are easy to set (:mod:`hppf_ros.filters.budget`).
 """
 
 from __future__ import annotations
@@ -40,63 +36,28 @@ import dataclasses
 import time
 from collections.abc import Iterator
 from contextlib import AbstractContextManager, contextmanager
-from typing import Protocol
 
 import numpy as np
 
 from hppf_ros.config import FilterConfig
-from hppf_ros.filters.refine import Refined, check_refine, refine, whole_body
+from hppf_ros.filters.counting import CountingLikelihood
+from hppf_ros.filters.protocols import (
+    ALL_PARTS,
+    FILTER_STAGES,
+    Evaluations,
+    FilterResult,
+    Likelihood,
+    Motion,
+)
+from hppf_ros.filters.refine import check_refine, refine, whole_body
 from hppf_ros.model.kinematics import joint_positions
 from hppf_ros.model.params import ANGLE_INDEX, N_PARAMS, check_params, index_of
-from hppf_ros.model.shape import N_PARTS, BodyShape
+from hppf_ros.model.shape import BodyShape
 
-ALL_PARTS: np.ndarray = np.arange(N_PARTS)
-ALL_PARTS.setflags(write=False)
-
-
-class Likelihood(Protocol):
-    """The batched log likelihoods every filter weighs particles with (hppf.md section 5).
-
-    Implemented by ``hppf_ros.likelihood.BodyLikelihood``; logs because products over
-    parts and cameras leave float range.
-    """
-
-    def log_partition(self, particles: np.ndarray, partition: str) -> np.ndarray:
-        """``log lambda_x`` of one partition ``(P, 24) -> (P,)``."""
-
-    def log_parts(self, particles: np.ndarray, parts: object) -> np.ndarray:
-        """``log lambda_i`` per part ``(P, 24) -> (P, n)`` (sum over cameras)."""
-
-    def log_global(self, particles: np.ndarray) -> np.ndarray:
-        """``log G`` ``(P, 24) -> (P,)``."""
-
-
-class Motion(Protocol):
-    """The motion update (``hppf_ros.motion.MotionModel``)."""
-
-    def propagate(self, particles: np.ndarray, part: str | np.ndarray,
-                  history: np.ndarray | None, rng: np.random.Generator,
-                  diffusion_scale: float = 1.0) -> np.ndarray:
-        """Move the ``part`` columns; returns a new ``(P, 24)`` array."""
-
-
-@dataclasses.dataclass
-class Evaluations:
-    """Likelihood evaluations spent: (particle, part) values and whole-particle global values."""
-
-    part: int = 0
-    body: int = 0
-
-    def __add__(self, other: Evaluations) -> Evaluations:
-        return Evaluations(self.part + other.part, self.body + other.body)
-
-    def as_dict(self) -> dict[str, int]:
-        """``{"part": ..., "body": ...}`` for reports."""
-        return {"part": int(self.part), "body": int(self.body)}
-
-
-#: Stages timed by the filters (the tracker adds ``observation`` and ``total``).
-FILTER_STAGES: tuple[str, ...] = ("motion", "likelihood", "resampling", "estimate")
+# ALL_PARTS, FILTER_STAGES, Evaluations and FilterResult are re-exported for the tracker.
+__all__ = ["ALL_PARTS", "FILTER_STAGES", "Evaluations", "FilterResult", "Likelihood",
+           "Motion", "ParticleFilter", "StageTimer", "drift", "estimate_near_mode",
+           "joint_distance", "resample_columns", "weights_from_log", "wrap_pi"]
 
 
 @contextmanager
@@ -118,29 +79,6 @@ class StageTimer:
     def __call__(self, stage: str) -> AbstractContextManager[None]:
         """``with timer("motion"): ...`` adds the block's wall time to ``stage``."""
         return _timed(self.ms, stage)
-
-
-@dataclasses.dataclass
-class FilterResult:
-    """What one filter step produced.
-
-    ``params (24,)`` the estimate; ``best (24,)`` the mode (best particle of the final
-    weighting); ``n_close`` how many particles the estimate averaged; ``evaluations`` the
-    likelihood evaluations of this step; ``timings_ms`` per :data:`FILTER_STAGES`;
-    ``diagnostics`` filter-specific numbers (e.g. the APF's betas); ``filtered (24,)`` the
-    filter's own estimate before :mod:`~hppf_ros.filters.refine` (what the motion model's
-    history is built from; equal to ``params`` without refinement); ``refined`` the
-    refinement's result with the likelihood terms of ``params`` when it evaluated them.
-    """
-
-    params: np.ndarray
-    best: np.ndarray
-    n_close: int
-    evaluations: Evaluations
-    timings_ms: dict[str, float]
-    diagnostics: dict[str, list[float]] = dataclasses.field(default_factory=dict)
-    filtered: np.ndarray | None = None
-    refined: Refined | None = None
 
 
 def weights_from_log(log_w: np.ndarray) -> np.ndarray:
@@ -245,12 +183,22 @@ class ParticleFilter:
         #: Parameter columns the refinement searches and the feedback moves (checked once).
         self.refine_columns = check_refine(config)
         self.config = config
-        self.likelihood = likelihood
+        self.likelihood = likelihood  # the setter wraps it in a CountingLikelihood
         self.motion = motion
         self.shape = shape
         self.n_particles = int(n_particles)
         self.particles: np.ndarray | None = None
         self.total = Evaluations()
+
+    @property
+    def likelihood(self) -> CountingLikelihood:
+        """The likelihood the filter weighs with, counting every evaluation asked of it."""
+        return self._likelihood
+
+    @likelihood.setter
+    def likelihood(self, value: Likelihood) -> None:
+        # Replacing it (e.g. the speed bench's per-particle baseline) keeps the counting.
+        self._likelihood = CountingLikelihood(value)
 
     def initialise(self, params: np.ndarray) -> None:
         """Every particle at ``params (24,)``; the first motion update spreads them."""
@@ -263,18 +211,19 @@ class ParticleFilter:
         """One frame: the filter's schedule on the likelihood's current observations."""
         if self.particles is None:
             raise RuntimeError(f"{self.name}: step() before initialise()")
+        before = self.likelihood.evaluations
         self.particles = drift(self.particles, history, self.config.velocity_gain,
                                self.config.velocity_frames)
         result = self._step(history, rng)
         with _timed(result.timings_ms, "estimate"):
             columns = self.refine_columns
-            refined = refine(result.params, self.likelihood, self.config, result.evaluations,
-                             columns)
+            refined = refine(result.params, self.likelihood, self.config, columns)
             self.particles[:, columns] += (self.config.refine_feedback
                                            * (refined.params - result.params)[columns])
+        spent = self.likelihood.evaluations - before
         result = dataclasses.replace(result, params=refined.params, filtered=result.params,
-                                     refined=refined)
-        self.total = self.total + result.evaluations
+                                     refined=refined, evaluations=spent)
+        self.total = self.total + spent
         return result
 
     def _step(self, history: np.ndarray | None, rng: np.random.Generator) -> FilterResult:
@@ -282,16 +231,13 @@ class ParticleFilter:
 
     # -- shared pieces -----------------------------------------------------------------
 
-    def body_log_likelihood(self, particles: np.ndarray, count: Evaluations) -> np.ndarray:
+    def body_log_likelihood(self, particles: np.ndarray) -> np.ndarray:
         """Whole-body log likelihood ``(P,)``: every part's lambda_i times G (see apf.py).
 
         The product of all ten part likelihoods is the product of all partition
         likelihoods (each part belongs to one partition); G adds what only the whole
         body can judge (silhouette pixels nobody explains).
         """
-        n = particles.shape[0]
-        count.part += n * N_PARTS
-        count.body += n
         return whole_body(self.likelihood, particles)[0]
 
     def finish(self, particles: np.ndarray, log_w: np.ndarray, timer: StageTimer

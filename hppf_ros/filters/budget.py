@@ -32,7 +32,7 @@ they come from the refinement's own scores).
 from __future__ import annotations
 
 from hppf_ros.config import FilterConfig
-from hppf_ros.filters.base import Evaluations
+from hppf_ros.filters.protocols import Evaluations
 from hppf_ros.model.shape import N_PARTS
 
 ALGORITHMS: tuple[str, ...] = ("hppf", "apf", "sir")

@@ -70,13 +70,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hppf_ros.filters.base import (
-    Evaluations,
-    FilterResult,
-    ParticleFilter,
-    StageTimer,
-    resample_columns,
-)
+from hppf_ros.filters.base import FilterResult, ParticleFilter, StageTimer, resample_columns
 from hppf_ros.filters.resampling import truncated_systematic
 from hppf_ros.model.params import (
     LEVEL_INDEX,
@@ -89,7 +83,7 @@ from hppf_ros.model.params import (
 )
 from hppf_ros.model.shape import PART_NAMES, PARTITION_PARTS
 
-#: Number of body parts in each partition (for the evaluation count).
+#: Number of body parts in each partition.
 PARTS_IN_PARTITION: dict[str, int] = {x: len(ids) for x, ids in PARTITION_PARTS.items()}
 
 GLOBAL_WEIGHTS = ("global", "global_parts")
@@ -130,37 +124,34 @@ class HPPF(ParticleFilter):
         self.last_log_weights: dict[str, np.ndarray] = {}
 
     def weigh_partition(self, particles: np.ndarray, partition: str,
-                        extra_columns: np.ndarray, count: Evaluations,
-                        log_lik: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                        extra_columns: np.ndarray, log_lik: np.ndarray | None = None
+                        ) -> tuple[np.ndarray, np.ndarray]:
         """``(log weight, log lambda_x)`` of one partition: prior(columns) x evidence.
 
         The evidence is lambda_x, times at level 1 the ``filter.level1_parts`` and (with
         ``filter.level1_global``) G; the second value is lambda_x alone, what the
         partition carries to the global evaluation (the extra parts are weighed again at
         their own levels). ``log_lik``: lambda_x of ``particles`` if already evaluated
-        (and counted) with the level's other partitions (:meth:`level_partitions`).
+        with the level's other partitions (:meth:`level_partitions`).
         """
         extra_parts = list(self.config.level1_parts) if partition == _LEVEL1 else []
         if extra_parts:
             ids = np.array([PART_NAMES.index(p) for p in (_LEVEL1_PART, *extra_parts)])
-            per_part = np.asarray(self.likelihood.log_parts(particles, ids), float)
-            count.part += particles.shape[0] * per_part.shape[1]
+            per_part = self.likelihood.log_parts(particles, ids)
             log_lik, evidence = per_part[:, 0], per_part.sum(axis=1)
         else:
             if log_lik is None:
-                log_lik = np.asarray(self.likelihood.log_partition(particles, partition), float)
-                count.part += particles.shape[0] * PARTS_IN_PARTITION[partition]
+                log_lik = self.likelihood.log_partition(particles, partition)
             evidence = log_lik
         if partition == _LEVEL1 and self.config.level1_global:
-            evidence = evidence + np.asarray(self.likelihood.log_global(particles), float)
-            count.body += particles.shape[0]
+            evidence = evidence + self.likelihood.log_global(particles)
         log_pr = np.log(np.maximum(partition_prior(particles, partition), 1e-300))
         if extra_columns.size:
             log_pr = log_pr + log_prior(particles, extra_columns)
         return log_pr + evidence, log_lik
 
-    def level_partitions(self, particles: np.ndarray, partitions: tuple[str, ...],
-                         count: Evaluations) -> dict[str, np.ndarray]:
+    def level_partitions(self, particles: np.ndarray, partitions: tuple[str, ...]
+                         ) -> dict[str, np.ndarray]:
         """``log lambda_x (P,)`` of several partitions weighed on the same particles.
 
         One batched call for all their parts instead of one per partition (the same
@@ -168,8 +159,7 @@ class HPPF(ParticleFilter):
         call's fixed cost is paid once, measured 1-2 ms per frame at 200 particles).
         """
         ids = np.concatenate([PARTITION_PARTS[x] for x in partitions])
-        per_part = np.asarray(self.likelihood.log_parts(particles, ids), float)
-        count.part += per_part.size
+        per_part = self.likelihood.log_parts(particles, ids)
         out, start = {}, 0
         for x in partitions:
             n = PARTS_IN_PARTITION[x]
@@ -178,8 +168,8 @@ class HPPF(ParticleFilter):
         return out
 
     def run_level(self, particles: np.ndarray, level: int, history: np.ndarray | None,
-                  rng: np.random.Generator, carried: np.ndarray, count: Evaluations,
-                  timer: StageTimer) -> np.ndarray:
+                  rng: np.random.Generator, carried: np.ndarray, timer: StageTimer
+                  ) -> np.ndarray:
         """Motion, weights and per-partition resampling of one level; returns new particles.
 
         ``carried (P, 6)`` (updated in place) holds each particle's latest log partition
@@ -200,13 +190,13 @@ class HPPF(ParticleFilter):
         by_level = self.config.nudge_by == "level" and extra.size > 0
         plan = []
         with timer("likelihood"):
-            known = self.level_partitions(nudged, parts, count) if by_level else {}
+            known = self.level_partitions(nudged, parts) if by_level else {}
             for i, x in enumerate(parts):
                 last = i == len(parts) - 1
                 src = nudged if last or by_level else moved
                 extra_cols = extra if last and not by_level else np.empty(0, dtype=np.intp)
                 plan.append((x, src, extra_cols,
-                             *self.weigh_partition(src, x, extra_cols, count, known.get(x))))
+                             *self.weigh_partition(src, x, extra_cols, known.get(x))))
         if by_level:
             with timer("resampling"):
                 log_w = sum(entry[3] for entry in plan) + log_prior(nudged, extra)
@@ -237,19 +227,16 @@ class HPPF(ParticleFilter):
 
     def _step(self, history: np.ndarray | None, rng: np.random.Generator) -> FilterResult:
         timer = StageTimer()
-        count = Evaluations()
         particles = self.particles
         carried = np.zeros((particles.shape[0], len(PARTITIONS)))
         for level in LEVELS:
-            particles = self.run_level(particles, level, history, rng, carried, count, timer)
+            particles = self.run_level(particles, level, history, rng, carried, timer)
         with timer("likelihood"):
-            log_w = np.asarray(self.likelihood.log_global(particles), float) + log_prior(particles)
-            count.body += particles.shape[0]
+            log_w = self.likelihood.log_global(particles) + log_prior(particles)
             if self.config.global_weight == "global_parts":
                 log_w = log_w + carried.sum(axis=1)
         params, best, n_close = self.finish(particles, log_w, timer)
         with timer("resampling"):
             idx = truncated_systematic(np.exp(log_w - log_w.max()), rng, self.config.survival)
             self.particles = particles[idx]
-        return FilterResult(params=params, best=best, n_close=n_close, evaluations=count,
-                            timings_ms=timer.ms)
+        return FilterResult(params=params, best=best, n_close=n_close, timings_ms=timer.ms)

@@ -52,19 +52,12 @@ and its scores of the chosen pose give the tracker's confidences for free.
 
 from __future__ import annotations
 
-import dataclasses
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from hppf_ros.config import FilterConfig
+from hppf_ros.filters.protocols import ALL_PARTS, Evaluations, Likelihood, Refined
 from hppf_ros.model.params import PARAMS, index_of, log_prior
 from hppf_ros.model.shape import N_PARTS
-
-if TYPE_CHECKING:  # base imports this module
-    from hppf_ros.filters.base import Evaluations, Likelihood
-
-_ALL_PARTS = np.arange(N_PARTS)
 
 
 def refine_columns(config: FilterConfig) -> np.ndarray:
@@ -93,20 +86,6 @@ def check_refine(config: FilterConfig) -> np.ndarray:
     return columns
 
 
-@dataclasses.dataclass(frozen=True)
-class Refined:
-    """A refined pose and its likelihood terms (so nobody evaluates it again).
-
-    ``params (24,)``; ``log_parts (10,)`` each part's ``log lambda_i`` over all cameras;
-    ``log_global`` ``log G``. The terms are None when nothing was evaluated (refinement
-    off).
-    """
-
-    params: np.ndarray
-    log_parts: np.ndarray | None = None
-    log_global: float | None = None
-
-
 def whole_body(likelihood: Likelihood, particles: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Whole-body ``(score (P,), log lambda_i (P, 10), log G (P,))`` of each particle.
@@ -114,7 +93,7 @@ def whole_body(likelihood: Likelihood, particles: np.ndarray
     ``score = log pi(p) + sum_i log lambda_i(p) + log G(p)``: every part and G, the
     APF's and SIR's weight (``ParticleFilter.body_log_likelihood``).
     """
-    parts = np.asarray(likelihood.log_parts(particles, _ALL_PARTS), float)
+    parts = np.asarray(likelihood.log_parts(particles, ALL_PARTS), float)
     glob = np.asarray(likelihood.log_global(particles), float)
     return parts.sum(axis=1) + glob + log_prior(particles), parts, glob
 
@@ -125,8 +104,6 @@ def refine_evaluations(config: FilterConfig) -> Evaluations:
     The same for every filter, so budgets compare the filters' own schedules
     (:mod:`hppf_ros.filters.budget`) and the refinement adds the same count to each.
     """
-    from hppf_ros.filters.base import Evaluations
-
     columns = refine_columns(config)
     if columns.size == 0:
         return Evaluations()
@@ -151,7 +128,7 @@ def candidates_around(x: np.ndarray, columns: np.ndarray, unit: np.ndarray,
 
 
 def refine(params: np.ndarray, likelihood: Likelihood, config: FilterConfig,
-           count: Evaluations, columns: np.ndarray | None = None) -> Refined:
+           columns: np.ndarray | None = None) -> Refined:
     """``params (24,)`` after the batched coordinate search of the module docstring.
 
     Each round scores, in one batched call, the current pose and the pose with one of
@@ -161,8 +138,9 @@ def refine(params: np.ndarray, likelihood: Likelihood, config: FilterConfig,
     once: one call per round instead of one per column, which is what makes the search
     affordable: a call's cost is mostly fixed below ~50 poses), and the spans shrink by
     ``refine_shrink``. The result is the best pose scored in any round (the combined step
-    of the last round is left unscored and not taken), so the score never decreases. Adds the
-    evaluations to ``count``. ``columns``: ``refine_columns(config)``, if already known.
+    of the last round is left unscored and not taken), so the score never decreases.
+    ``columns``: ``refine_columns(config)``, if already known. The filters pass their
+    :class:`~hppf_ros.filters.counting.CountingLikelihood`, which counts the evaluations.
     """
     columns = refine_columns(config) if columns is None else columns
     x = np.asarray(params, dtype=float).copy()
@@ -176,8 +154,6 @@ def refine(params: np.ndarray, likelihood: Likelihood, config: FilterConfig,
     for _ in range(int(config.refine_rounds)):
         cands = candidates_around(x, columns, unit, spans)
         score, parts, glob = whole_body(likelihood, cands)
-        count.part += cands.shape[0] * N_PARTS
-        count.body += cands.shape[0]
         top = int(np.argmax(score))
         if score[top] > best_score:
             best = Refined(cands[top].copy(), parts[top].copy(), float(glob[top]))

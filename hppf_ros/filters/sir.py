@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hppf_ros.filters.base import Evaluations, FilterResult, ParticleFilter, StageTimer
+from hppf_ros.filters.base import FilterResult, ParticleFilter, StageTimer
 from hppf_ros.filters.resampling import systematic
 
 
@@ -36,13 +36,11 @@ class SIR(ParticleFilter):
 
     def _step(self, history: np.ndarray | None, rng: np.random.Generator) -> FilterResult:
         timer = StageTimer()
-        count = Evaluations()
         with timer("motion"):
             particles = self.motion.propagate(self.particles, "all", history, rng)
         with timer("likelihood"):
-            log_w = self.body_log_likelihood(particles, count)
+            log_w = self.body_log_likelihood(particles)
         params, best, n_close = self.finish(particles, log_w, timer)
         with timer("resampling"):
             self.particles = particles[systematic(np.exp(log_w - log_w.max()), rng)]
-        return FilterResult(params=params, best=best, n_close=n_close, evaluations=count,
-                            timings_ms=timer.ms)
+        return FilterResult(params=params, best=best, n_close=n_close, timings_ms=timer.ms)
