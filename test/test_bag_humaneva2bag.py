@@ -202,7 +202,7 @@ def test_existing_output_refused_and_force_replaces(tree, tmp_path, capsys):
     root, _ = tree
     bag = tmp_path / "bag"
     assert _convert(root, bag, "--frames", "2:3", "--step", "1") == 0
-    assert _convert(root, bag, "--frames", "5:6") == 1
+    assert _convert(root, bag, "--frames", "5:6") == 2
     assert f"{bag} exists already" in capsys.readouterr().err
     with BagReader(bag) as r:
         assert [fs.frame for fs in r.frame_sets()] == [2, 3]  # untouched
@@ -239,7 +239,7 @@ def test_missing_cal_is_named_and_writes_no_bag(tree, tmp_path, capsys):
     _make_tree(broken, np.random.default_rng(1))
     (broken / "S2" / "Calibration_Data" / "C2.cal").unlink()
     out = tmp_path / "bag"
-    assert _convert(broken, out) == 1
+    assert _convert(broken, out) == 2
     assert "C2.cal" in capsys.readouterr().err
     assert not out.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["broken"]

@@ -137,5 +137,5 @@ def test_fit_mocap_command(tmp_path, capsys):
     f = FittedSequence.load(out)
     assert data["mean_error_mm"] == pytest.approx(f.mean_error_mm)
     assert f"{f.mean_error_mm:.1f}" in text
-    assert main(["fit-mocap", "--clip", "no_such_clip"]) == 1
+    assert main(["fit-mocap", "--clip", "no_such_clip"]) == 2
     assert "no_such_clip" in capsys.readouterr().err

@@ -210,10 +210,10 @@ def test_command_line(tmp_path, capsys):
     assert main(args) == 0
     assert "wrote" in capsys.readouterr().out
     assert len(list((tmp_path / "S2" / "Image_Data" / "Combo_1_(C1)").iterdir())) == 3
-    assert main(args) == 1
-    assert "already exists" in capsys.readouterr().err
+    assert main(args) == 2
+    assert "exists already" in capsys.readouterr().err
     assert main(args + ["--force"]) == 0
-    assert main(["synth", "--clip", "no_such_clip", "--out", str(tmp_path)]) == 1
+    assert main(["synth", "--clip", "no_such_clip", "--out", str(tmp_path / "new")]) == 2
     assert "no_such_clip" in capsys.readouterr().err
 
 

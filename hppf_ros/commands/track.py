@@ -140,6 +140,8 @@ def resolve_backgrounds(bag: Any, root: Path | None, cameras: list[str]
     tree ``root``, else in the ``source_root`` the bag recorded, if it still exists. An
     explicit ``root`` without recordings for those cameras is a ``TrackCommandError``.
     """
+    from hppf_ros.observe.background import check_background_size
+
     recorded = bag.backgrounds()
     frames = {cam: recorded[cam] for cam in cameras if cam in recorded}
     sources = dict.fromkeys(frames, "bag")
@@ -148,6 +150,13 @@ def resolve_backgrounds(bag: Any, root: Path | None, cameras: list[str]
         tree = _tree_backgrounds(bag, root, missing)
         frames.update(tree)
         sources.update(dict.fromkeys(tree, "source_root" if root is None else "--background"))
+    where = {"bag": f"{bag.path} (/<cam>/background)", "--background": f"--background {root}",
+             "source_root": f"the bag's source_root {bag.custom_data.get('source_root', '')}"}
+    calibrated = bag.cameras
+    for cam, recorded_frames in frames.items():
+        camera = calibrated[cam]
+        check_background_size(cam, recorded_frames, (camera.height, camera.width),
+                              where[sources[cam]])
     return frames, sources
 
 
@@ -278,12 +287,13 @@ def run(args: argparse.Namespace) -> int:
     from hppf_ros.data.bag.topics import WORLD_FRAME, image_topic
     from hppf_ros.data.bag.writer import AtomicBagWriter
     from hppf_ros.data.outputs import atomic_write_json, check_output
+    from hppf_ros.limits import check_frames
     from hppf_ros.session import TrackSession, check_body_id
 
     cfg = build_config(args)
     check_body_id(args.body_id)
-    if args.frames is not None and args.frames < 1:
-        raise TrackCommandError(f"--frames: need at least 1 frame set, got {args.frames}")
+    if args.frames is not None:
+        check_frames(args.frames)
     if args.out is not None:
         check_output(args.out, inputs=[args.bag], force=args.force, what="--out")
     if args.json is not None:

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The one exception type of the bag tools."""
+"""The exception types of the bag tools."""
 
 from __future__ import annotations
 
@@ -21,3 +21,7 @@ from hppf_ros.errors import HppfError
 
 class BagError(RuntimeError, HppfError):
     """A bag cannot be written or read; the message names the bag (and topic, if any)."""
+
+
+class SelectionError(BagError, ValueError):
+    """The frames or background frames asked for do not exist (the message names the flag)."""

@@ -60,6 +60,7 @@ import numpy as np
 from hppf_ros import __version__
 from hppf_ros.data.bag import topics as tp
 from hppf_ros.data.bag.codec import build
+from hppf_ros.data.bag.errors import BagError, SelectionError
 from hppf_ros.data.bag.progress import Progress
 from hppf_ros.data.bag.writer import AtomicBagWriter
 from hppf_ros.data.humaneva.errors import FrameReadError, HumanEvaError
@@ -105,11 +106,11 @@ def select_frames(frame_ids: Sequence[int], step: int = 3, first: int | None = N
     The default step 3 turns the 60 Hz HumanEva stream into 20 frame sets per second.
     """
     if step < 1:
-        raise ValueError(f"step must be >= 1, got {step}")
+        raise SelectionError(f"step must be >= 1, got {step}")
     chosen = [f for f in frame_ids
               if (first is None or f >= first) and (last is None or f <= last)]
     if not chosen:
-        raise ValueError(f"no frames in {first}..{last} (sequence has frames "
+        raise SelectionError(f"no frames in {first}..{last} (sequence has frames "
                          f"{min(frame_ids, default=None)}..{max(frame_ids, default=None)})")
     return chosen[::step]
 
@@ -118,13 +119,13 @@ def parse_frame_range(text: str) -> tuple[int | None, int | None]:
     """``"A:B"``, ``"A:"``, ``":B"`` -> inclusive (first, last) synchronised frame ids."""
     parts = text.split(":")
     if len(parts) != 2:
-        raise ValueError(f"--frames: expected A:B, got {text!r}")
+        raise SelectionError(f"--frames: expected A:B, got {text!r}")
     try:
         first, last = (int(p) if p.strip() else None for p in parts)
     except ValueError:
-        raise ValueError(f"--frames: expected integer frame ids A:B, got {text!r}") from None
+        raise SelectionError(f"--frames: expected integer frame ids A:B, got {text!r}") from None
     if first is not None and last is not None and last < first:
-        raise ValueError(f"--frames: last frame {last} before first {first}")
+        raise SelectionError(f"--frames: last frame {last} before first {first}")
     return first, last
 
 
@@ -236,7 +237,7 @@ def select_backgrounds(sequence: HumanEvaSequence, cameras: Sequence[Camera],
     adaptive model for it).
     """
     if limit is not None and limit < 0:
-        raise ValueError(f"background frames: expected >= 0 (or all), got {limit}")
+        raise SelectionError(f"background frames: expected >= 0 (or all), got {limit}")
     if limit == 0:
         return {}
     out: dict[str, Sequence[np.ndarray]] = {}
@@ -257,7 +258,7 @@ def write_backgrounds(writer: AtomicBagWriter, cameras: Sequence[Camera],
     """Write each camera's frames on ``/<cam>/background`` at ``stamp_ns`` (header = bag time).
 
     The recorded QoS depth is the number of frames, so a latched replay keeps every one. A
-    frame whose size is not the camera's is a ``ValueError`` (no bag is left).
+    frame whose size is not the camera's is a ``BagError`` (no bag is left).
     """
     by_name = {c.name: c for c in cameras}
     for name, frames in backgrounds.items():
@@ -267,7 +268,7 @@ def write_backgrounds(writer: AtomicBagWriter, cameras: Sequence[Camera],
         frame_id = tp.optical_frame(name)
         for k, frame in enumerate(frames):
             if frame.shape != (cam.height, cam.width, 3) or frame.dtype != np.uint8:
-                raise ValueError(f"camera {name}: background frame {k} is {frame.shape} "
+                raise BagError(f"camera {name}: background frame {k} is {frame.shape} "
                                  f"{frame.dtype}, expected ({cam.height}, {cam.width}, 3) "
                                  f"uint8 like its images")
             writer.write_fields(conn, stamp_ns, image_fields(frame, stamp_ns, frame_id))
@@ -338,8 +339,8 @@ def convert_sequence(sequence: HumanEvaSequence, out: str | os.PathLike[str], *,
             if bar is not None:
                 bar.close()
         if not report.frames_written:
-            raise ValueError(f"{out}: none of the {len(frames)} selected frames could be read "
-                             f"(first: {report.frames_skipped[0][1]})")
+            raise BagError(f"{out}: none of the {len(frames)} selected frames could be read "
+                           f"(first: {report.frames_skipped[0][1]})")
         for key, value in conversion_custom_data(sequence, frames, step, report).items():
             writer.set_custom_data(key, value)
     report.seconds = time.monotonic() - started
