@@ -19,12 +19,15 @@ test: setup
 	$(VENV)/bin/ruff check hppf_ros test
 	$(PY) -m pytest -q test
 
+# --force replaces only the report/ (and bench/) outputs an earlier run wrote (they carry
+# hppf_ros's mark); anything else of that name is refused, never deleted.
 demo: setup
-	$(VENV)/bin/hppf demo
+	$(VENV)/bin/hppf demo --force
 
 bench: setup
-	$(VENV)/bin/hppf bench speed --particles 100,200,500,1000 --cameras 4 --json bench/speed.json --markdown bench/speed.md
-	$(VENV)/bin/hppf bench accuracy --quick --json bench/accuracy-quick.json --report bench/accuracy-quick
+	@mkdir -p bench
+	$(VENV)/bin/hppf bench speed --force --particles 100,200,500,1000 --cameras 4 --json bench/speed.json --markdown bench/speed.md
+	$(VENV)/bin/hppf bench accuracy --force --quick --json bench/accuracy-quick.json --report bench/accuracy-quick
 
 lint: setup
 	$(VENV)/bin/ruff check hppf_ros test
