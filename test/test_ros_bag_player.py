@@ -143,3 +143,12 @@ def test_missing_and_corrupt_bags_fail_clearly(tmp_path):
     bad = Process(player_command(str(corrupt)), tmp_path / "corrupt.log")
     assert bad.wait(timeout=30) == 2
     assert "bag_player: error:" in bad.output() and "corrupt.mcap" in bad.output()
+
+
+def test_unreadable_ros_params_file_fails_with_one_line(bag, tmp_path):
+    player = Process(player_command(str(bag), "--ros-args", "--params-file",
+                                    str(tmp_path / "absent.yaml")), tmp_path / "player.log")
+    assert player.wait(timeout=30) == 2
+    lines = player.output().strip().splitlines()
+    assert len(lines) == 1, lines
+    assert lines[0].startswith("bag_player: error: --ros-args: ") and "absent.yaml" in lines[0]

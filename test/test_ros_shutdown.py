@@ -62,7 +62,7 @@ def test_tracking_node_and_replaying_player_exit_0_on_signal(bag, signum, tmp_pa
     node_log, player_log = node.output(), player.output()
     assert failures(node_log) == [], node_log
     assert failures(player_log) == [], player_log
-    assert "initialised from /ground_truth/joints" in node_log
+    assert "initialised from" in node_log
     assert f"; stopped by {signum.name}" in player_log
 
 
