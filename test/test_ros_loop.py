@@ -22,7 +22,6 @@ every pass, restart once per wrap and never report a track loss.
 
 import re
 
-import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray
@@ -50,9 +49,6 @@ def passes(stamps: list[int]) -> list[list[int]]:
     return out
 
 
-@pytest.mark.xfail(strict=True, reason="bag_player --lockstep keeps the newest answer of "
-                   "earlier passes, so from the second pass on it waits for nothing and "
-                   "floods the node (BagPlayer.play_once must forget it at each pass)")
 def test_looping_lockstep_replay_restarts_once_per_pass(tmp_path):
     bag = make_synthetic_bag(tmp_path)
     params = tmp_path / "params.yaml"

@@ -463,6 +463,9 @@ class BagPlayer:
         """One pass over the bag from the start offset (ends early on a stop request)."""
         offset_ns = int(self.args.start_offset * 1e9)
         self.clock.restart(self.source.start_time_ns + offset_ns)
+        # A new pass replays the same stamps: answers of the last pass must not count.
+        with self._answered:
+            self._latest_answer_ns = None
         with contextlib.closing(self.source.groups(offset_ns)) as groups:
             for group in groups:
                 if self.stop.sleep(self.clock.wall_delay_s(group.time_ns)):
