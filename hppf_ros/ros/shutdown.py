@@ -42,6 +42,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator, Sequence
+from pathlib import Path
 from typing import Any
 
 from hppf_ros.errors import HppfError
@@ -191,12 +192,17 @@ def ros_session(args: Sequence[str]) -> Iterator[ShutdownRequest]:
     handlers go in before ``rclpy.init`` so a signal during start-up is not lost either.
     """
     import rclpy
+    from rclpy.logging import get_logger
     from rclpy.signals import SignalHandlerOptions
+
+    from hppf_ros.ros.dds import configure_dds
 
     stop = ShutdownRequest().install()
     try:
+        dds = configure_dds()  # before rclpy.init: Fast DDS reads it at participant creation
         with _ros_arguments():
             rclpy.init(args=list(args), signal_handler_options=SignalHandlerOptions.NO)
+        get_logger(Path(args[0]).stem if args else "hppf").info(dds)
         try:
             yield stop
         finally:
