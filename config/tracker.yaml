@@ -106,6 +106,7 @@ hppf_tracker:
     body_id: ''                 # '' = a fresh REP-155 short random id per track
     initial_pose: []            # 45 floats: 15 joints (hppf_ros.joints.JOINT_NAMES) x y z, m
     init:
+      source: auto              # auto (ground truth when the frame set has it, else a given pose) | ground_truth | pose
       use_ground_truth: true    # initialise from /ground_truth/joints when it is published
       wait_s: 2.0
     diagnostics_period_s: 1.0

@@ -46,6 +46,9 @@ NODE_PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None]] = {
     "initial_pose": ([], f"Initial pose: {N_JOINTS * 3} numbers, the {N_JOINTS} joints of "
                          "hppf_ros.joints.JOINT_NAMES (x y z, m, world frame); empty: none",
                      None),
+    "init.source": ("auto", "Where (re)initial poses come from: auto (the frame set's ground "
+                            "truth when it has one, else a given pose), ground_truth, or pose "
+                            "(~/initial_pose or the initial_pose parameter)", None),
     "init.use_ground_truth": (True, "Initialise from /ground_truth/joints of the first frame "
                                     "set when it is published", None),
     "init.wait_s": (2.0, "How long the first frame set waits for its ground truth or an "

@@ -30,7 +30,8 @@ node discovers), ``world_frame``, ``sync.mode`` (exact | approximate), ``sync.qu
 ``sync.slop_s``, ``body_id`` (empty: a fresh REP-155 short random id per track),
 ``extrinsics.<cam>.translation`` [x, y, z] m and ``extrinsics.<cam>.rotation`` [x, y, z, w]
 (world -> ``<cam>_optical_frame``), ``initial_pose`` (45 numbers: the 15 joints of
-``hppf_ros.joints.JOINT_NAMES``, x y z each, metres, world frame), ``init.use_ground_truth``,
+``hppf_ros.joints.JOINT_NAMES``, x y z each, metres, world frame), ``init.source``,
+``init.use_ground_truth``,
 ``init.wait_s``, ``diagnostics_period_s`` and ``warn_throttle_s``.
 """
 
@@ -51,6 +52,7 @@ from rclpy.parameter import Parameter
 from hppf_ros.config import ConfigError, Constraint, TrackerConfig, constraints, flatten, from_flat
 from hppf_ros.joints import N_JOINTS
 from hppf_ros.node_params import NODE_PARAMETERS, SYNC_MODES
+from hppf_ros.session import INIT_SOURCES
 
 __all__ = ["NODE_PARAMETERS", "SYNC_MODES", "NodeParams", "core_descriptors", "declare_core",
            "declare_extrinsics", "declare_node"]
@@ -142,6 +144,7 @@ class NodeParams:
     sync_slop_s: float
     body_id: str
     initial_pose: list[float]
+    init_source: str
     init_use_ground_truth: bool
     init_wait_s: float
     diagnostics_period_s: float
@@ -159,6 +162,9 @@ def declare_node(node: Node) -> NodeParams:
     mode = values["sync.mode"]
     if mode not in SYNC_MODES:
         raise ConfigError(f"sync.mode: expected one of {SYNC_MODES}, got {mode!r}")
+    if values["init.source"] not in INIT_SOURCES:
+        raise ConfigError(f"init.source: expected one of {INIT_SOURCES}, "
+                          f"got {values['init.source']!r}")
     pose = [float(v) for v in values["initial_pose"]]
     if pose and len(pose) != N_JOINTS * 3:
         raise ConfigError(f"initial_pose: expected {N_JOINTS * 3} numbers (15 joints x 3), "
@@ -171,6 +177,7 @@ def declare_node(node: Node) -> NodeParams:
         sync_slop_s=values["sync.slop_s"],
         body_id=values["body_id"],
         initial_pose=pose,
+        init_source=values["init.source"],
         init_use_ground_truth=values["init.use_ground_truth"],
         init_wait_s=values["init.wait_s"],
         diagnostics_period_s=values["diagnostics_period_s"],
