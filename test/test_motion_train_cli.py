@@ -48,7 +48,7 @@ def test_train_apm_reproduces_a_directly_trained_model(tmp_path, capsys):
         assert f"{name:16s} {n_aps:6d} APs  {ref.n_clusters(name):4d} clusters" in text
     assert n_aps == (53 - 3) + (22 - 3)
     # An existing output is kept unless --force.
-    assert main(["train-apm", "--clips", "07_01", "--out", str(out)]) == 1
+    assert main(["train-apm", "--clips", "07_01", "--out", str(out)]) == 2
     assert "exists" in capsys.readouterr().err
     np.testing.assert_array_equal(ActionPrimitiveModel.load(out).kind("head").mean,
                                   got.kind("head").mean)
@@ -65,6 +65,7 @@ def test_train_apm_says_when_a_kind_has_fewer_aps_than_clusters(tmp_path, capsys
 
 def test_train_apm_bad_clip_is_an_error_naming_it(tmp_path, capsys):
     assert main(["train-apm", "--clips", "no_such_clip", "--out",
-                 str(tmp_path / "x.npz")]) == 1
-    assert "no_such_clip" in capsys.readouterr().err
+                 str(tmp_path / "x.npz")]) == 2
+    err = capsys.readouterr().err
+    assert "no_such_clip" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "x.npz").exists()

@@ -17,8 +17,8 @@
 The paper trained its APM on HumanEva-I's training mocap and tested on HumanEva-II: the
 test motion was never seen in training. The shipped model (``hppf train-apm --shipped``)
 was trained on every shipped clip, the test clips included, so the bench trains its own:
-every shipped clip **except the test clip**, one model per (C, D) setting. Training reuses
-``hppf train-apm``'s pieces (``fit_clips``, ``ActionPrimitiveModel``); fitted clips and
+every shipped clip **except the test clip**, one model per (C, D) setting. Fitting and
+training are ``hppf train-apm``'s (:mod:`hppf_ros.motion.training`); fitted clips and
 trained models are cached under ``<cache>/bench/`` in a folder whose name hashes the
 package version and the model/motion sources, so a code change retrains instead of reusing a
 stale model. Files are written to a temporary name and renamed, so a concurrent or
@@ -70,9 +70,9 @@ def _atomic(path: Path, write: Callable[[Path], None]) -> None:
 def fitted_clips(exclude: str, cache_dir: str | Path | None = None,
                  log: Callable[[str], None] = print) -> list:
     """Every shipped clip but ``exclude`` fitted at 20 fps (``FittedSequence``, cached)."""
-    from hppf_ros.commands.train_apm import fit_clips
     from hppf_ros.data.clips import shipped_clips
     from hppf_ros.model.fit import FittedSequence
+    from hppf_ros.motion.training import fit_clips
 
     folder = training_dir(cache_dir) / "fits"
     folder.mkdir(parents=True, exist_ok=True)
@@ -94,15 +94,14 @@ def heldout_apm(clusters: int, length: int, exclude: str, seed: int = 0,
                 cache_dir: str | Path | None = None, log: Callable[[str], None] = print):
     """An ``ActionPrimitiveModel`` (C, D) trained on every shipped clip but ``exclude``."""
     from hppf_ros.motion import ActionPrimitiveModel
+    from hppf_ros.motion.training import train_model
 
     path = training_dir(cache_dir) / f"apm-C{clusters}-D{length}-s{seed}-without-{exclude}.npz"
     if path.is_file():
         return ActionPrimitiveModel.load(path)
     fits = fitted_clips(exclude, cache_dir, log)
     log(f"training APM C={clusters} D={length} on {len(fits)} clips (without {exclude})")
-    model = ActionPrimitiveModel(clusters=clusters, length=length,
-                                 pca_components=PCA_COMPONENTS, seed=seed)
-    model.fit([f.params for f in fits], rate_hz=RATE_HZ, names=[f.name for f in fits])
+    model = train_model(fits, clusters, length, seed, RATE_HZ, PCA_COMPONENTS)
     path.parent.mkdir(parents=True, exist_ok=True)
     _atomic(path, model.save)
     return model

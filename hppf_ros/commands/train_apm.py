@@ -72,34 +72,16 @@ def clip_paths(clips: Sequence[str] | None, shipped: bool) -> list[Path]:
     return [resolve_clip(c) for c in clips or []]
 
 
-def fit_clips(paths: Sequence[Path], rate_hz: float,
-              log: Callable[[str], None] = print) -> tuple[list[Any], float]:
-    """Fit every clip at ``rate_hz``; returns the fitted sequences and the seconds taken."""
-    from hppf_ros.commands.fit import fit_clip
-
-    fits = []
-    start = time.perf_counter()
-    for path in paths:
-        t0 = time.perf_counter()
-        fitted = fit_clip(path, rate_hz)
-        log(f"  fitted {fitted.name}: {fitted.n_frames} frames at {fitted.fps:g} fps, "
-            f"mean joint error {fitted.mean_error_mm:.1f} mm, {time.perf_counter() - t0:.1f} s")
-        fits.append(fitted)
-    return fits, time.perf_counter() - start
-
-
 def train(paths: Sequence[Path], clusters: int, length: int, seed: int, rate_hz: float,
           pca_components: int | float, log: Callable[[str], None] = print) -> Any:
     """Fit the clips and train an :class:`ActionPrimitiveModel` on them (logs progress)."""
-    from hppf_ros.motion.apm import ActionPrimitiveModel
+    from hppf_ros.motion.training import fit_clips, train_model
 
     log(f"fitting {len(paths)} clip(s) at {rate_hz:g} fps")
     fits, fit_s = fit_clips(paths, rate_hz, log)
     log(f"fit: {sum(f.n_frames for f in fits)} frames in {fit_s:.1f} s")
     t0 = time.perf_counter()
-    model = ActionPrimitiveModel(clusters=clusters, length=length,
-                                 pca_components=pca_components, seed=seed)
-    model.fit([f.params for f in fits], rate_hz=rate_hz, names=[f.name for f in fits])
+    model = train_model(fits, clusters, length, seed, rate_hz, pca_components)
     log(f"training (C={clusters}, D={length}, seed {seed}): {time.perf_counter() - t0:.1f} s")
     for name, kind in model.kinds_.items():
         n_aps = model.n_aps_[name]
