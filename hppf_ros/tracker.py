@@ -56,24 +56,24 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from hppf_ros.config import TrackerConfig, check_config
+from hppf_ros.detect.detector import foreground_support
 from hppf_ros.errors import HppfError
 from hppf_ros.estimate import Estimate
 from hppf_ros.filters import make_filter
 from hppf_ros.filters.base import ALL_PARTS, FILTER_STAGES, ParticleFilter
 from hppf_ros.filters.refine import Refined
 from hppf_ros.frame import FrameSet
-from hppf_ros.joints import BONES, N_JOINTS
+from hppf_ros.joints import N_JOINTS
 from hppf_ros.likelihood import BodyLikelihood
 from hppf_ros.model.fit import fit_pose, fit_shape
 from hppf_ros.model.kinematics import joint_positions
 from hppf_ros.model.params import N_PARAMS, check_params
 from hppf_ros.model.shape import BodyShape
 from hppf_ros.motion import ActionPrimitiveModel, MotionModel
-from hppf_ros.observe import Observation, Observer, observe_frame_set, sample
+from hppf_ros.observe import Observation, Observer, observe_frame_set
 
 #: Previous estimates kept for the motion model (more than any useful AP length D).
 HISTORY_LENGTH = 32
-_BONES = np.array(BONES)
 
 
 class TrackerError(HppfError, RuntimeError):
@@ -141,13 +141,25 @@ class Tracker:
                     view.name, self.config.observe, background=self._backgrounds.get(view.name),
                     shape=(view.camera.height, view.camera.width))
 
+    def observe(self, frame_set: FrameSet) -> list[Observation]:
+        """Observations of ``frame_set`` (view order) without stepping: for a detector.
+
+        Builds the cameras' observers on first use. Pass the result to :meth:`initialise`
+        to start on the same frame set: an adaptive background model learns from every
+        image it observes, so a frame set is observed once.
+        """
+        self._observers(frame_set)
+        return observe_frame_set(frame_set, self.observers)
+
     def initialise(self, frame_set: FrameSet, pose: np.ndarray,
-                   shape: BodyShape | None = None) -> Estimate:
+                   shape: BodyShape | None = None,
+                   observations: list[Observation] | None = None) -> Estimate:
         """Start tracking at ``pose`` in ``frame_set`` (its estimate is the fitted pose).
 
         ``pose``: the 15 HumanEva joints ``(15, 3)`` in metres (the body shape and the 24
         parameters are fitted to them) or ``(24,)`` parameters with ``shape`` (or the shape
         of an earlier initialisation). The frame's images give the reference colours.
+        ``observations``: :meth:`observe` of this frame set, if already made.
         """
         start = time.perf_counter()
         params, shape = self._pose_params(pose, shape)
@@ -159,7 +171,8 @@ class Tracker:
         self.likelihood = BodyLikelihood(shape, [v.camera for v in frame_set.views],
                                          self.config.likelihood, self.config.model)
         obs_start = time.perf_counter()
-        self._observations = observe_frame_set(frame_set, self.observers)
+        self._observations = (observe_frame_set(frame_set, self.observers)
+                              if observations is None else list(observations))
         self.likelihood.set_observations(self._observations)
         observation_ms = (time.perf_counter() - obs_start) * 1e3
         self.likelihood.set_reference_colours(params)
@@ -241,18 +254,9 @@ class Tracker:
             lost=self.low_confidence_frames >= self.config.filter.lost_frames)
 
     def foreground_support(self, joints15: np.ndarray, frame_set: FrameSet) -> float:
-        """Share of the skeleton's points (joints, bone midpoints) on foreground, all cameras.
-
-        Read from the blurred foreground maps, so a point just off the silhouette counts
-        partly. 0 when no camera sees any foreground under the estimate.
-        """
-        mids = 0.5 * (joints15[_BONES[:, 0]] + joints15[_BONES[:, 1]])
-        points = np.concatenate([joints15, mids])
-        values = []
-        for view, obs in zip(frame_set.views, self._observations, strict=True):
-            uv, ok = view.camera.project(points)
-            values.append(sample(obs.foreground_map, uv, ok))
-        return float(np.clip(np.mean(values), 0.0, 1.0))
+        """Share of the skeleton's points on foreground (:func:`detect.foreground_support`)."""
+        return foreground_support(joints15, [v.camera for v in frame_set.views],
+                                  self._observations)
 
     def action_primitives(self, params: np.ndarray) -> dict[str, int]:
         """Cluster id the estimate matches, per BFV (empty without a model or history)."""

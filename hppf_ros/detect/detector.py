@@ -1,0 +1,241 @@
+# Copyright 2026 hppf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""Detection: people in the calibrated views, each with a stature, heading and pose.
+
+``Detector(cameras).detect(observations)`` (or :func:`detect` once):
+
+1. **where**: the blobs of the coarse visual hull (:mod:`hppf_ros.detect.hull`) whose
+   volume and top fit a standing adult;
+2. **shape**: the blob's top is the stature, turned into a body shape by the adult
+   proportion model (:mod:`hppf_ros.detect.proportions`);
+3. **pose**: every pose of the library (the whole-body action primitive clusters' poses
+   of the motion model, plus standing upright) at every one of ``headings`` body yaws,
+   at the blob's centre with the ankles at their height above the floor, scored in one
+   batched call of the whole-body likelihood (silhouette and global terms: no reference
+   colours exist before a track);
+4. **refine**: the best ``refine_top`` hypotheses of distinct headings go through the
+   batched coordinate search of :func:`hppf_ros.filters.refine.refine` over every
+   parameter, and the best one is the candidate.
+
+A candidate's ``confidence`` is the tracker's own (``Estimate.confidence``: the global
+likelihood per camera times the share of the skeleton on the foreground), so
+the detection threshold and the track-loss threshold speak the same scale; candidates
+below ``min_confidence`` are dropped. An empty room has no hull blob, hence no candidate.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from hppf_ros.camera import Camera
+from hppf_ros.config import FilterConfig, TrackerConfig
+from hppf_ros.detect.hull import Blob, VoxelGrid
+from hppf_ros.detect.proportions import (
+    ANKLE_HEIGHT_FRACTION,
+    STATURE_RANGE_M,
+    shape_from_stature,
+)
+from hppf_ros.filters.refine import refine, whole_body
+from hppf_ros.joints import BONES, JOINT_INDEX
+from hppf_ros.likelihood import BodyLikelihood
+from hppf_ros.model.kinematics import joint_positions
+from hppf_ros.model.params import N_PARAMS, PARAM_INDEX, PARAM_NAMES
+from hppf_ros.model.shape import BodyShape
+from hppf_ros.motion import ActionPrimitiveModel
+from hppf_ros.observe import Observation, sample
+
+#: Occupied volume (m^3) a blob needs to be a person (the synthetic subject's hull: 0.05-0.10).
+MIN_VOLUME_M3 = 0.03
+_ANKLES = [JOINT_INDEX["left_ankle"], JOINT_INDEX["right_ankle"]]
+_BONES = np.array(BONES)
+
+
+@dataclasses.dataclass(frozen=True)
+class DetectSettings:
+    """How hard the detector looks (defaults measured in ``docs/detection.md``).
+
+    ``headings`` body yaws tried per pose (evenly spaced); ``refine_top`` hypotheses
+    refined; ``refine_rounds`` / ``refine_steps`` / ``refine_position_m`` /
+    ``refine_angle_rad`` the search of :func:`~hppf_ros.filters.refine.refine` over all 24
+    parameters; ``min_confidence`` the threshold a candidate must reach;
+    ``cell_m`` the hull's voxel edge (m).
+    """
+
+    headings: int = 16
+    refine_top: int = 3
+    refine_rounds: int = 3
+    refine_steps: int = 5
+    refine_position_m: float = 0.1
+    refine_angle_rad: float = 0.5
+    min_confidence: float = 0.2
+    cell_m: float = 0.1
+
+
+@dataclasses.dataclass(frozen=True)
+class Candidate:
+    """One detected person.
+
+    * ``position_m (3,)``: the pelvis (m, world); ``heading_rad``: body yaw (rad, 0 = facing
+      world +x); ``stature_m``: the hull's top above the floor (m);
+    * ``params (24,)``: the refined pose; ``joints15 (15, 3)``: its joints (m);
+      ``shape``: the body shape from the stature;
+    * ``confidence`` in [0, 1] (module docstring); ``log_likelihood``: the whole-body score
+      of ``params`` (prior + parts + global, nats);
+    * ``volume_m3``: the hull blob's occupied volume.
+    """
+
+    position_m: np.ndarray
+    heading_rad: float
+    stature_m: float
+    params: np.ndarray
+    joints15: np.ndarray
+    shape: BodyShape
+    confidence: float
+    log_likelihood: float
+    volume_m3: float
+
+
+@dataclasses.dataclass(frozen=True)
+class Detection:
+    """What one attempt found (``candidates``, best first) and its wall time (s)."""
+
+    candidates: list[Candidate]
+    seconds: float
+    blobs: list[Blob]
+
+
+def pose_library(apm: ActionPrimitiveModel | None) -> np.ndarray:
+    """``(M, 24)`` pose hypotheses at the origin facing +x: upright, then the AP clusters'.
+
+    The whole-body kind's next-BFV means are the 18 joint angles of the model's typical
+    poses (every trained activity); root, yaw and spine are zero.
+    """
+    upright = np.zeros((1, N_PARAMS))
+    if apm is None:
+        return upright
+    kind = apm.kinds_["whole_body"]
+    poses = np.zeros((len(kind.nbfv_mean), N_PARAMS))
+    poses[:, kind.columns] = kind.nbfv_mean
+    return np.concatenate([upright, poses])
+
+
+def _confidence(log_global: np.ndarray, support: np.ndarray, n_cameras: int) -> np.ndarray:
+    return np.exp(np.asarray(log_global) / n_cameras) * np.clip(support, 0.0, 1.0)
+
+
+class Detector:
+    """Detection for one fixed camera set (the hull's pixels are precomputed once).
+
+    ``apm`` supplies the pose library (:func:`pose_library`); ``config`` the likelihood's
+    and model's settings (its colour cue is turned off: no reference colours yet).
+    """
+
+    def __init__(self, cameras: Sequence[Camera], apm: ActionPrimitiveModel | None = None,
+                 config: TrackerConfig | None = None,
+                 settings: DetectSettings | None = None) -> None:
+        self.cameras = tuple(cameras)
+        self.config = TrackerConfig() if config is None else config
+        self.settings = DetectSettings() if settings is None else settings
+        self.grid = VoxelGrid(self.cameras, self.settings.cell_m)
+        self.library = pose_library(apm)
+        s = self.settings
+        self._likelihood_config = dataclasses.replace(self.config.likelihood, colour=False)
+        self._refine_config = dataclasses.replace(
+            FilterConfig(), refine_columns=list(PARAM_NAMES), refine_rounds=s.refine_rounds,
+            refine_steps=s.refine_steps, refine_position_m=s.refine_position_m,
+            refine_angle_rad=s.refine_angle_rad)
+        yaws = np.arange(s.headings) * (2 * np.pi / s.headings)
+        hyp = np.repeat(self.library, len(yaws), axis=0)
+        hyp[:, PARAM_INDEX["body_yaw"]] = np.tile(yaws, len(self.library))
+        self._hypotheses = hyp
+
+    def detect(self, observations: Sequence[Observation]) -> Detection:
+        """Candidates in one frame set's ``observations`` (camera order), best first."""
+        start = time.perf_counter()
+        if not all(o.foreground_ready for o in observations):
+            return Detection([], time.perf_counter() - start, [])
+        blobs = self.grid.blobs(observations)
+        low, high = STATURE_RANGE_M
+        people = [b for b in blobs if b.volume_m3 >= MIN_VOLUME_M3 and low <= b.top_m <= high]
+        found = [self._candidate(b, observations) for b in people]
+        found = sorted((c for c in found if c.confidence >= self.settings.min_confidence),
+                       key=lambda c: -c.confidence)
+        return Detection(found, time.perf_counter() - start, blobs)
+
+    def _candidate(self, blob: Blob, observations: Sequence[Observation]) -> Candidate:
+        shape = shape_from_stature(blob.top_m)
+        likelihood = BodyLikelihood(shape, self.cameras, self._likelihood_config,
+                                    self.config.model)
+        likelihood.set_observations(observations)
+        hyp = self._hypotheses.copy()
+        hyp[:, 0:2] = blob.centre_m
+        ankles = joint_positions(hyp, shape)[:, _ANKLES, 2].min(axis=1)
+        hyp[:, 2] = ANKLE_HEIGHT_FRACTION * blob.top_m - ankles
+        score = whole_body(likelihood, hyp)[0]
+        best = []
+        yaw_index = np.arange(len(hyp)) % self.settings.headings
+        for i in np.argsort(-score):
+            if all(yaw_index[i] != yaw_index[j] for j in best):
+                best.append(int(i))
+            if len(best) == self.settings.refine_top:
+                break
+        # A silhouette barely tells front from back: each pick is also tried turned round.
+        starts = np.concatenate([hyp[best], hyp[best]])
+        starts[len(best):, PARAM_INDEX["body_yaw"]] += np.pi
+        refined = [refine(x, likelihood, self._refine_config) for x in starts]
+        top = refined[0]
+        top_score = -np.inf
+        for r in refined:
+            s = float(whole_body(likelihood, r.params[None])[0][0])
+            if s > top_score:
+                top, top_score = r, s
+        params = top.params
+        joints = joint_positions(params[None], shape)[0]
+        log_global = float(likelihood.log_global(params[None])[0])
+        support = foreground_support(joints, self.cameras, observations)
+        return Candidate(
+            position_m=params[0:3].copy(), heading_rad=float(params[PARAM_INDEX["body_yaw"]]),
+            stature_m=blob.top_m, params=params, joints15=joints, shape=shape,
+            confidence=float(_confidence(log_global, support, len(self.cameras))),
+            log_likelihood=top_score, volume_m3=blob.volume_m3)
+
+
+def foreground_support(joints15: np.ndarray, cameras: Sequence[Camera],
+                       observations: Sequence[Observation]) -> float:
+    """Share of the skeleton's points (joints, bone midpoints) on foreground, all cameras.
+
+    Read from the blurred foreground maps, so a point just off the silhouette counts
+    partly. 0 when no camera sees any foreground under the skeleton. The tracker's
+    confidence uses the same measure (``Tracker.foreground_support``).
+    """
+    mids = 0.5 * (joints15[_BONES[:, 0]] + joints15[_BONES[:, 1]])
+    points = np.concatenate([joints15, mids])
+    values = []
+    for cam, obs in zip(cameras, observations, strict=True):
+        uv, ok = cam.project(points)
+        values.append(sample(obs.foreground_map, uv, ok))
+    return float(np.clip(np.mean(values), 0.0, 1.0))
+
+
+def detect(cameras: Sequence[Camera], observations: Sequence[Observation],
+           apm: ActionPrimitiveModel | None = None, config: TrackerConfig | None = None,
+           settings: DetectSettings | None = None) -> list[Candidate]:
+    """People in one frame set: :meth:`Detector.detect` of a one-off detector."""
+    return Detector(cameras, apm, config, settings).detect(observations).candidates
