@@ -130,7 +130,7 @@ def estimate_near_mode(particles: np.ndarray, weights: np.ndarray, shape: BodySh
 
 #: Columns moved by the constant-velocity drift: where the subject goes. Not the yaw: an
 #: estimated yaw change is mostly noise, and drifting by it fed back into a runaway turn
-#: (measured: one seed of five diverged to 192 mm).
+#: (docs/filters.md).
 VELOCITY_INDEX: np.ndarray = index_of("root_x", "root_y")
 
 
@@ -142,11 +142,9 @@ def drift(particles: np.ndarray, history: np.ndarray | None, gain: float,
     diffusion sigma per frame (1.3 m/s at 20 fps) and the cloud lags behind. Any steady
     translation is followed for free this way; diffusion still covers the change. The
     velocity is the mean change over the last ``frames`` estimates (fewer while the
-    history is short): one frame's change carries the estimate's own jitter (a 3-4 cm
-    error either way) into every particle and feeds back, while a walk's pace is steady
-    over a few frames (measured on the synthetic walk, HPPF 200 particles, 30 frames,
-    seeds 0-4: one frame 58/47/41 mm mean on seeds 0-2, worse than no drift on seed 0;
-    three frames 37/44/51/45/41 mm against 44/46/51/46/46 without drift).
+    history is short): one frame's change carries the estimate's own jitter into every
+    particle and feeds back, while a walk's pace is steady over a few frames
+    (measurements: docs/filters.md).
     """
     if frames < 1:
         raise ValueError(f"filter.velocity_frames: need >= 1, got {frames}")

@@ -35,23 +35,16 @@ the arms, so nudging the arms by the legs' weights would only add noise. With
 partition only; with ``"level"`` (the default) every partition of the level is weighed on
 the nudged particles and the level-1 columns are resampled by the product of all of the
 level's weights, which costs nothing more: one leg (or the small head) says little about
-the pelvis position and the heading, both legs (both arms and the head) much more
-(measured on the synthetic walk, 200 particles, 30 frames, 5 seeds: 56 mm mean against
-59 mm).
+the pelvis position and the heading, both legs (both arms and the head) much more.
 
 Level 1's evidence. The torso's own likelihood barely changes when the body moves 10 cm
 (its large frustum stays on the silhouette) and not at all with the heading; the paper's
 level 1 works because its torso edges constrain the root. Here level 1 also weighs the
 parts of ``filter.level1_parts`` (default: the thighs, which hang from the pelvis) at the
-values the particles carry from the last frame, and then resamples whole particles,
-because the weights judged those carried limbs too (measured, same runs: 59 mm mean with
-head and thighs, 75 mm without; they cost P part evaluations each). Not the head: the
-model's head reaches the HumanEva head joint, a fixed 316 mm from the thorax and some
-6 cm above the subject's real head top (humaneva.md), so it scores best with the body
-4-6 cm too low (scanned on the synthetic walk at the true limbs: torso + head + thighs
-peak 4 cm below the true root height, torso + thighs 1 cm above). Measured, HPPF 200
-particles, 30 frames, seeds 0-4, with the root drift: thighs alone 38/38/43/40/45 mm
-mean (max 54/58/72/81/70) against 37/44/51/45/41 (53/64/90/69/57) with the head.
+values the particles carry from the last frame (P part evaluations each), and then
+resamples whole particles, because the weights judged those carried limbs too. Not the
+head by default: the HumanEva head joint the model's head was built to reach sits above a
+real head top (humaneva.md), so a head scored at level 1 pulls the body down.
 
 Then the global evaluation weighs whole particles with ``pi(p) G(I | p)`` (optionally
 times the partition likelihoods each particle carried through its levels: with
@@ -61,9 +54,9 @@ the particles near the mode (:func:`~hppf_ros.filters.base.estimate_near_mode`),
 cloud is resampled (best 80 %) for the next frame. The default is the paper's G alone:
 the levels have already selected by the partition likelihoods, and weighing by them a
 second time makes the global weights so peaked that one particle takes the whole cloud
-and the estimate averages nothing (measured, 200 particles, 30 frames, 5 seeds, with
-``filter.estimate_radius_m`` 0.1: 47 mm mean, against 56 mm with ``global_parts`` and
-0.05).
+and the estimate averages nothing.
+
+What each of these choices was measured against, with which runs: ``docs/filters.md``.
 """
 
 from __future__ import annotations
@@ -156,7 +149,7 @@ class HPPF(ParticleFilter):
 
         One batched call for all their parts instead of one per partition (the same
         numbers: a part's likelihood does not depend on which others are asked for; the
-        call's fixed cost is paid once, measured 1-2 ms per frame at 200 particles).
+        call's fixed cost is paid once).
         """
         ids = np.concatenate([PARTITION_PARTS[x] for x in partitions])
         per_part = self.likelihood.log_parts(particles, ids)

@@ -18,36 +18,25 @@ Why. The HPPF decides the global parameters (pelvis position, heading) at level 
 torso and the thighs the particles carry from the last frame, and only nudges them at the
 lower levels. The torso's own likelihood barely changes when the body moves a few cm (its
 large frustum stays on the silhouette), while the whole body with its limbs where the
-filter has just put them pins the pelvis to about a centimetre: on the synthetic walk the
-whole-body log likelihood at the truth falls by 3-7 when the pelvis moves 2 cm and by ~15
-at 4 cm, the torso's by less than its noise. The filter's estimate sat ~3 cm from the true
-pelvis on average, and its whole-body log likelihood was ~12 below that of the likelihood
-optimum next to the truth in every frame (a search shortfall, not a likelihood one). The
-legs are the other shortfall: on the held-out walk the ankles were 80-110 mm off on
-average, knees 56-71 mm, the rest 25-45 mm.
+filter has just put them pins the pelvis much more tightly. The filter's estimate scores
+below the likelihood optimum next to the truth (a search shortfall, not a likelihood one),
+most of all in the pelvis position and the legs.
 
 So after the filter's step the estimate is refined: a few rounds of a coordinate search
 over ``filter.refine_columns`` (default the pelvis position, the heading and the hips' and
-knees' flexion: hip abduction and twist, the arms or all 24 parameters measured no better)
-scored by the whole-body likelihood, every column's candidates of a round in one batched
-call (:func:`refine`). The particles' refined columns then move by ``refine_feedback`` of
-the change, so the next frame starts from the better pose; the motion model's history keeps
-the filter's own estimate (``FilterResult.filtered``).
+knees' flexion) scored by the whole-body likelihood, every column's candidates of a round
+in one batched call (:func:`refine`). The particles' refined columns then move by
+``refine_feedback`` of the change, so the next frame starts from the better pose; the
+motion model's history keeps the filter's own estimate (``FilterResult.filtered``).
 
-Measured, held-out motion model, 200 particles, 4 cameras, 30 frames, seeds 0-9 (mean 3D
-error mm, frames above 100 mm of 300), without -> with the default refinement: walking
-46.3 (7) -> 40.7 (1); jogging 61.0 (6) -> 58.7 (5); punching 83.3 (93) -> 81.4 (83).
-Variants on the same runs (before the limb girths of ``hppf_ros.model.shape``): three rounds
-39.5 / 64.6 / 72.0 (3 ms more per frame); no
-feedback 41.2 / 57.7 / 81.6; feedback 1 on the walk 40.4; root columns only, walk 40.7 with
-feedback 0 (seeds 0-4, 45.8 without); scoring without G 41.5 / - / 76.3 at three rounds.
+Cost: ``rounds x (1 + columns x nonzero steps)`` whole-body evaluations (10 part and 1 body
+evaluation each) in ``rounds`` calls, the same for every filter (:func:`refine_evaluations`).
+A call's cost is mostly fixed for a few dozen poses, which is why the columns are searched
+together rather than one after the other; the scores of the chosen pose give the tracker's
+confidences for free.
 
-Cost: ``rounds x (1 + columns x (steps - 1))`` whole-body evaluations (10 part and 1 body
-evaluation each) in ``rounds`` calls, the same for every filter (:func:`refine_evaluations`;
-2 x 17 = 34 by default). A call's cost is mostly fixed below ~50 poses, which is why the
-columns are searched together rather than one after the other (Gauss-Seidel order measured
-the same error at four times the calls); the default adds ~4 ms to a 200-particle frame,
-and its scores of the chosen pose give the tracker's confidences for free.
+The measurements behind the defaults (accuracy with and without, the variants tried, the
+cost per frame): ``docs/filters.md``.
 """
 
 from __future__ import annotations
@@ -136,7 +125,7 @@ def refine(params: np.ndarray, likelihood: Likelihood, config: FilterConfig,
     over ``+-refine_position_m`` (metres) or ``+-refine_angle_rad`` (radians), 0 left out;
     every column then takes its best offset if it beats the current pose (all columns at
     once: one call per round instead of one per column, which is what makes the search
-    affordable: a call's cost is mostly fixed below ~50 poses), and the spans shrink by
+    affordable: a call's cost is mostly fixed for a few dozen poses), and the spans shrink by
     ``refine_shrink``. The result is the best pose scored in any round (the combined step
     of the last round is left unscored and not taken), so the score never decreases.
     ``columns``: ``refine_columns(config)``, if already known. The filters pass their

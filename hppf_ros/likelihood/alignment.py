@@ -44,7 +44,7 @@ come from one compiled loop per camera (:func:`_area_loops`: sample, occlusion t
 pixel look-up and sums fused, no ``(S, C, P, 10)`` temporaries): the same samples and
 tests, summed in float64 instead of NumPy's float32 pairwise sums, so ``A`` and ``I``
 agree with the NumPy path to float32 rounding (1e-6 relative, checked in
-``test_likelihood_jit``). log_global of 1000 particles x 4 cameras: 24 -> 13 ms.
+``test_likelihood_jit``); the fused loop is the faster path (measured: docs/likelihood.md).
 """
 
 from __future__ import annotations

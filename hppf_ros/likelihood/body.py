@@ -438,9 +438,7 @@ class BodyLikelihood:
         or for colour whether the part has a reference in that camera): with ``q = 0``
         (the paper's reading) a hidden part costs nothing, so a limb that slides behind
         the torso in most views scores better than the same limb where it really is, and
-        the filter learns to hide limbs (measured on the synthetic walk: the estimate's
-        left forearm, hidden in 3 of 4 views 280 mm from the truth, out-scored the true
-        pose by 3 nats).
+        the filter learns to hide limbs (the case measured: docs/likelihood.md).
         """
         terms = self._terms(particles, ids)
         q = self.dtype.type(self.config.occluded_penalty)

@@ -34,9 +34,8 @@ cameras and particles:
 With numba installed both stages run fused in one compiled loop (:func:`_covered_kernel`:
 no candidate arrays, no gathers, a point stops at its first failed half-plane): the same
 booleans (the same float32 multiply-adds in the same order; ``test_likelihood_jit``
-checks both paths agree), 3-4x faster (200 particles x 4 cameras x 2 parts: 9 -> 2 ms;
-the global term's 32 samples x 10 parts: 33 -> 9 ms). Without numba the NumPy path below
-runs. ``HPPF_NO_NUMBA=1`` forces the NumPy path.
+checks both paths agree), several times faster (docs/likelihood.md). Without numba the
+NumPy path below runs. ``HPPF_NO_NUMBA=1`` forces the NumPy path.
 """
 
 from __future__ import annotations

@@ -72,14 +72,11 @@ assert sorted(np.concatenate(list(PARTITION_PARTS.values()))) == list(range(N_PA
 # ~0.25 m) scaled by the subject's size (torso + head + left thigh + left shin against
 # the nominal adult's, ``_NOMINAL_SIZE_M``), tapering distally by ``_LIMB_TAPER``
 # (distal / proximal radius). Girth goes with the person, not with one bone: radii
-# proportional to each bone's own length made a subject with short forearms (CMU 07's
-# 0.19 m) thin-armed, and the earlier proportions fell 20-40 % short of these girths on
-# the thigh and shin. Measured, held-out walk/jog/punch, 200 particles, 4 cameras, 30
-# frames, seeds 0-9: 40.7 / 58.7 / 81.4 mm mean error with the old proportions, 35.7 / 59.4
-# / 77.8 with these girths (frames above 100 mm on the walk 1 -> 0 of 300, worst 72 mm);
-# the old proportions scaled by the same factors per limb gave 36.9 / 53.8 / 76.4. Thinner
-# limbs keep their interior points on the silhouette over a wider range of poses, so the
-# likelihood peak is broader. The torso is wider than deep and the
+# proportional to each bone's own length made a subject with short forearms thin-armed,
+# and the earlier proportions fell short of these girths on the thigh and shin. Girths
+# that fit the real limbs tracked the walk and the punch better (docs/likelihood.md): thinner
+# limbs keep their interior points on the silhouette over a wider range of poses, so
+# their likelihood peak is broader. The torso is wider than deep and the
 # head deeper than wide: head 0.155 m wide x 0.19 m deep over a 0.2 m cranium-and-face
 # height, as fractions of the head part's length.
 _LIMB_GIRTH_M: dict[str, float] = {
@@ -102,15 +99,10 @@ _TORSO_TOP_LATERAL = 0.8
 NECK_FRACTION = 0.25
 #: ... and ends this fraction of it below the HumanEva ``head`` joint: the toolbox puts
 #: that joint a fixed 316.1 mm from the thorax, some 6 cm above the top of a real head
-#: (humaneva.md), so a frustum reaching it covers background above every subject's head.
-#: Measured, held-out motion model, 200 particles, 4 cameras, 30 frames, seeds 0-19, mean
-#: error without -> with the crown: walk 36.5 -> 36.2 mm, jog 58.9 -> 57.6 mm (frames above
-#: 100 mm on the jog 13 -> 5 of 600); seeds 0-9 of the punch 77.8 -> 77.9. Small next to
-#: the seed-to-seed spread (float-level differences alone moved a 10-seed jog mean by 3 mm),
-#: but the biases it removes are clear: the estimate's neck flexion was -5.2 degrees off on
-#: average (the long head tipped back to stay on the silhouette) and its joints 5-10 mm
-#: low; with the crown +0.5 degrees and 0-4 mm. The head's radii stay those of the
-#: full-length head (its width and depth do not change with the convention).
+#: (humaneva.md), so a frustum reaching it covers background above every subject's head:
+#: the long head tips back to stay on the silhouette and pulls its joints low. Ending it
+#: a crown below removes that bias (measured: docs/likelihood.md). The head's radii stay
+#: those of the full-length head (its width and depth do not change with the convention).
 CROWN_FRACTION = 0.19
 
 

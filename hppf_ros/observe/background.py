@@ -39,8 +39,8 @@ background recordings. Warm-up: its first frames only build the model (OpenCV ma
 everything foreground on the first frame), so for the first ``warmup_frames`` frames the
 mask is reported empty and ``ready`` is False; an empty mask scores every particle the same,
 which makes the silhouette terms uninformative rather than misleading. On static
-backgrounds with a few grey levels of noise MOG2 settles within 5 frames and KNN within
-4, hence the default of 10. As with any adaptive model, a person standing still for about
+backgrounds both settle within a few frames (docs/likelihood.md), hence the default of 10
+with a margin. As with any adaptive model, a person standing still for about
 ``history`` frames fades into the background.
 
 Both are followed by ``remove_small_blobs`` (4-connected components smaller than

@@ -78,7 +78,7 @@ class ColourQuantiser:
         converted = cv2.cvtColor(image, cv2.COLOR_RGB2HSV) if self.space == "hsv" else image
         parts = cv2.LUT(converted, self._lut)
         # Two saturating int16 adds of the split channels (sums < 32768 by construction):
-        # 0.3 ms against 1.1 ms for cv2.transform's float channel sum on a 656x490 frame.
+        # faster than cv2.transform's float channel sum (docs/likelihood.md).
         b0, b1, b2 = cv2.split(parts)
         cv2.add(b0, b1, dst=b0)
         return cv2.add(b0, b2, dst=b0)

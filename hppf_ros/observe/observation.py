@@ -31,9 +31,7 @@ an ``Observation`` whose maps are C-contiguous ``(H, W)`` arrays ready for
 - ``foreground_ready`` False while an adaptive background model warms up (its mask is
   then empty; see ``background``).
 
-Cost, measured on a 656x490 frame on the 2-core development machine: about 5.5 ms per
-camera with one background set, 7 ms with two (``test_observe_scene`` prints it), of which
-the edge maps, when asked for, are about 2 ms.
+The cost per camera and frame is in docs/likelihood.md (``test_observe_scene`` prints it).
 """
 
 from __future__ import annotations
