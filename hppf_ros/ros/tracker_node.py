@@ -90,7 +90,7 @@ from hppf_ros.data.messages import MessageError, header_stamp_ns, pose_array_to_
 from hppf_ros.frame import FrameSet
 from hppf_ros.joints import N_JOINTS
 from hppf_ros.model.kinematics import forward_kinematics
-from hppf_ros.ros import diagnostics, outputs, qos
+from hppf_ros.ros import dds, diagnostics, outputs, qos
 from hppf_ros.ros.inputs import (
     BackgroundCollector,
     FrameAssembler,
@@ -490,6 +490,15 @@ class TrackerNode(Node):
                 stopped.append(topic)
         return stopped
 
+    def _stopped_text(self, topic: str, stopped: list[str]) -> str:
+        """Why ``topic`` is silent: an image whose camera_info still arrives points at DDS."""
+        for cam in self.cameras:
+            info = camera_info_topic(cam)
+            if topic == image_topic(cam) and info in self._last_message and info not in stopped:
+                return dds.large_messages_text(topic, CAMERA_STOPPED_S)
+        return (f"{topic}: no message for more than {CAMERA_STOPPED_S:g} s "
+                "while other inputs deliver")
+
     def _background_text(self, camera: str) -> str:
         """The session's model of ``camera`` [``, N frames pending`` until re-init]."""
         pending = self._backgrounds[camera].pending if camera in self._backgrounds else 0
@@ -521,8 +530,7 @@ class TrackerNode(Node):
     def _publish_diagnostics(self) -> None:
         snap = self.snapshot()
         for topic in snap.stopped:
-            self.warn(f"stopped.{topic}", f"{topic}: no message for more than "
-                      f"{CAMERA_STOPPED_S:g} s while other inputs deliver")
+            self.warn(f"stopped.{topic}", self._stopped_text(topic, snap.stopped))
         level, text = diagnostics.status(snap)
         stamp = self.get_clock().now().nanoseconds
         self.diag_pub.publish(outputs.diagnostics(
