@@ -12,92 +12,256 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""REP-155 (ROS4HRI) joint names for the 24 body parameters: the one mapping everyone uses.
+"""REP-155 (ROS4HRI) body output: joint angles about human_description's axes and the root.
 
 ``hppf track`` (result bags) and the tracker node both publish an estimate as
-``sensor_msgs/JointState`` on ``/humans/bodies/<id>/joint_states`` with the names below,
-so the mapping lives here, in the ROS-free core (no message types: callers build the
-message from :func:`joint_state_values`).
+``sensor_msgs/JointState`` on ``/humans/bodies/<id>/joint_states``; REP-155 consumers
+(robot_state_publisher with the per-body URDF of :mod:`hppf_ros.rep155_urdf`, libhri,
+hri_rviz) turn it into TF frames under ``body_<id>``. For the stock kinematic model to draw
+our pose, the values must be angles about *its* joint axes, and the ``world -> body_<id>``
+transform must be the one the angles were computed against. Both live here, in the ROS-free
+core (no message types; callers build messages from these arrays).
 
-Mapping onto the human_description revolute joints (ros-conventions.md 1.1, 1.6), each
-name suffixed ``_<body_id>``:
+The 20 revolute joints of human_description (names suffixed ``_<body_id>``, in the order
+hri_fullbody publishes them) and what they carry; ``s`` is the side (l/r). Every rotation
+below is taken from our forward kinematics (:mod:`hppf_ros.model.kinematics`), so the
+URDF's frames *equal* ours wherever the URDF has the degrees of freedom:
 
-* ``waist`` <- ``spine_tilt``; ``p_head`` (pitch) <- ``neck_flexion``; ``r_head`` (roll)
-  <- ``neck_lateral`` (the model has no head yaw, so ``y_head`` is not published);
-* ``<s>_p_shoulder`` <- shoulder flexion, ``<s>_r_shoulder`` <- abduction,
-  ``<s>_y_shoulder`` <- twist, ``<s>_elbow`` <- elbow flexion; hips and knees likewise
-  (``<s>_p_hip``, ``<s>_r_hip``, ``<s>_y_hip``, ``<s>_knee``), ``s`` = ``l`` / ``r``;
-* degrees of freedom with no human_description counterpart keep their parameter name
-  (ros-conventions.md 1.6): ``spine_azimuth`` (rad), ``body_yaw`` (rad) and ``root_x``,
-  ``root_y``, ``root_z`` (m, world frame: the body root's position, which REP-155 carries
-  over TF).
+* **Torso.** The URDF torso is ``body_<id>`` turned by ``waist`` about y (a forward lean)
+  and has no lateral lean or twist, while ours leans toward any azimuth. Our torso
+  rotation relative to the yaw frame is split as ``Rz(g) Rx(a) Ry(waist)`` (intrinsic
+  Z-X-Y): ``waist`` is published, ``Rz(g) Rx(a)`` goes into the root transform
+  (:func:`body_root_transform`: ``R_body Rz(g) Rx(a)`` at the pelvis). The URDF torso is then
+  exactly ours; the cost is that the URDF's hips, fixed on the root's y axis, turn with a
+  lateral lean (``hip_half_width * angle``), where ours stay level. Putting the lean
+  anywhere else would move the thorax and everything above it by ``torso * angle``,
+  some five times more.
+* **Head** (``r_head`` about x, ``y_head`` about z, ``p_head`` about -y, in that order):
+  our head rotation relative to the torso, decomposed X-Z-Y. Our model has no head yaw,
+  but the X-Z-Y split of our pitch-then-roll gives a small ``y_head`` in general.
+* **Arms** (``s_y_shoulder`` about -z (l) / +z (r), ``s_p_shoulder`` about +x (l) / -x
+  (r), ``s_r_shoulder`` about +z (l) / -z (r): a Z-X-Z chain, i.e. the plane of
+  elevation, the elevation, the twist about the bone): our upper-arm rotation relative to
+  the torso, decomposed Z-X-Z after mirroring the right side onto the left (``S M S``,
+  ``S = diag(1, -1, 1)``). ``s_elbow`` (about -y) equals our elbow flexion.
+* **Legs** (``s_y_hip`` about -z on both sides, ``s_p_hip`` about +x (l) / -x (r): the
+  abduction, ``s_r_hip`` about -y: the flexion; a Z-X-Y chain): our thigh rotation
+  relative to the URDF root, decomposed Z-X-Y (right side mirrored; its ``y_hip`` is
+  negated because the template does not mirror that axis). ``s_knee`` (about -y, negative
+  bends) is minus our knee flexion.
 
-Values are in this package's conventions (:mod:`hppf_ros.model.kinematics`: radians,
-zero = limbs hanging straight), not re-signed to the URDF's axes.
+Every Euler decomposition has two solutions (and 2 pi wraps); the one with the least
+distance outside the URDF's joint limits is published, the principal one on ties. At
+gimbal lock (a straight-hanging arm for Z-X-Z, a horizontal thigh's sideways rotation of
+90 degrees for Z-X-Y) the first angle is set to 0 and the third takes the whole rotation.
+The values are exact for the rotation whatever the limits say (robot_state_publisher does
+not clamp), so a pose outside human_description's ranges (a thigh flexed beyond its 0.7
+rad) is still drawn as tracked. The root position and yaw, no joints in the URDF, travel as
+the ``world -> body_<id>`` transform only.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from hppf_ros.model.kinematics import _wrap_near, forward_kinematics, rot_x, rot_z
 from hppf_ros.model.params import N_PARAMS, PARAM_INDEX, check_params
+from hppf_ros.model.shape import PART_INDEX, BodyShape
 
-_SIDES = (("left", "l"), ("right", "r"))
-
-#: (REP-155 base name, parameter name), in the order hri_fullbody publishes, then extras.
-JOINT_MAP: tuple[tuple[str, str], ...] = (
-    ("waist", "spine_tilt"),
-    ("r_head", "neck_lateral"),
-    ("p_head", "neck_flexion"),
-    *[item for side, s in _SIDES for item in (
-        (f"{s}_y_shoulder", f"{side}_shoulder_twist"),
-        (f"{s}_p_shoulder", f"{side}_shoulder_flexion"),
-        (f"{s}_r_shoulder", f"{side}_shoulder_abduction"),
-        (f"{s}_elbow", f"{side}_elbow_flexion"))],
-    *[item for side, s in _SIDES for item in (
-        (f"{s}_y_hip", f"{side}_hip_twist"),
-        (f"{s}_p_hip", f"{side}_hip_flexion"),
-        (f"{s}_r_hip", f"{side}_hip_abduction"),
-        (f"{s}_knee", f"{side}_knee_flexion"))],
-    ("spine_azimuth", "spine_azimuth"),
-    ("body_yaw", "body_yaw"),
-    ("root_x", "root_x"),
-    ("root_y", "root_y"),
-    ("root_z", "root_z"),
+#: human_description's revolute joints, in the order hri_fullbody publishes them.
+JOINT_BASE_NAMES: tuple[str, ...] = (
+    "waist", "r_head", "y_head", "p_head",
+    "l_y_shoulder", "l_p_shoulder", "l_r_shoulder", "l_elbow",
+    "r_y_shoulder", "r_p_shoulder", "r_r_shoulder", "r_elbow",
+    "l_y_hip", "l_p_hip", "l_r_hip", "l_knee",
+    "r_y_hip", "r_p_hip", "r_r_hip", "r_knee",
 )
-assert sorted(p for _, p in JOINT_MAP) == sorted(PARAM_INDEX) and len(JOINT_MAP) == N_PARAMS
-_COLUMNS = np.array([PARAM_INDEX[p] for _, p in JOINT_MAP])
+N_JOINT_STATES = len(JOINT_BASE_NAMES)
+_COLUMN = {name: k for k, name in enumerate(JOINT_BASE_NAMES)}
+
+#: human_description's revolute joint limits (lower, upper) in rad (ros4hri
+#: human_description ``urdf/human-tpl.xacro``, ROS 2 branch, with its arm-limit fix).
+JOINT_LIMITS: dict[str, tuple[float, float]] = {
+    "waist": (-0.2, 1.0), "r_head": (-1.0, 1.0), "y_head": (-1.4, 1.4),
+    "p_head": (-1.5, 1.5),
+    **{f"{s}_{name}": lim for s in "lr" for name, lim in (
+        ("y_shoulder", (-1.1, 1.9)), ("p_shoulder", (-0.4, 3.3)),
+        ("r_shoulder", (-1.7, 1.5)), ("elbow", (0.0, 2.5)),
+        ("y_hip", (-0.1, 0.6)), ("p_hip", (-0.4, 3.3)), ("r_hip", (-0.4, 0.7)),
+        ("knee", (-2.5, 0.0)))},
+}
+assert sorted(JOINT_LIMITS) == sorted(JOINT_BASE_NAMES)
+
+#: Rotations do not depend on the body's dimensions; any shape gives the same angles.
+_ANY_SHAPE = BodyShape.default()
+#: Limb part frames are the chain frames turned half a turn about x (kinematics docstring).
+_PART_TO_CHAIN = np.diag([1.0, -1.0, -1.0])
+#: Mirror y: conjugating a right-side chain by it gives the left-side chain.
+_MIRROR = np.diag([1.0, -1.0, 1.0])
+#: Below this |sin| (|cos| for Tait-Bryan) of the middle angle the chain is gimbal-locked.
+_GIMBAL = 1e-9
 
 
-def joint_names(body_id: str) -> list[str]:
-    """JointState names for body ``body_id`` (``<name>_<body_id>``, :data:`JOINT_MAP` order)."""
+def check_body_id(body_id: str) -> None:
+    """Refuse a body id that cannot be a name suffix or a topic-name token (ValueError)."""
     if not body_id or any(c in body_id for c in " /"):
         raise ValueError(f"body_id: expected a non-empty token without '/' or spaces, "
                          f"got {body_id!r}")
-    return [f"{name}_{body_id}" for name, _ in JOINT_MAP]
 
 
-def joint_state_values(params: np.ndarray) -> np.ndarray:
-    """JointState positions ``(24,)`` of parameters ``(24,)``, in :func:`joint_names` order."""
-    p = check_params(params, "params")
-    if p.shape != (N_PARAMS,):
-        raise ValueError(f"params: expected ({N_PARAMS},), got {p.shape}")
-    return p[_COLUMNS].astype(float)
-
-
-def params_from_joint_state(names: list[str], positions: np.ndarray, body_id: str) -> np.ndarray:
-    """Inverse of :func:`joint_state_values`; the names must be exactly ours, any order."""
-    expected = joint_names(body_id)
-    if sorted(names) != sorted(expected):
-        raise ValueError(f"joint_states: names {names} are not the {len(expected)} REP-155 "
-                         f"names of body {body_id!r}")
-    index = {n: i for i, n in enumerate(names)}
-    out = np.empty(N_PARAMS)
-    out[_COLUMNS] = [positions[index[n]] for n in expected]
-    return out
+def joint_names(body_id: str) -> list[str]:
+    """JointState names for body ``body_id`` (``<name>_<body_id>``, hri_fullbody order)."""
+    check_body_id(body_id)
+    return [f"{name}_{body_id}" for name in JOINT_BASE_NAMES]
 
 
 def joint_states_topic(body_id: str) -> str:
     """``/humans/bodies/<body_id>/joint_states``."""
-    joint_names(body_id)
+    check_body_id(body_id)
     return f"/humans/bodies/{body_id}/joint_states"
+
+
+def urdf_topic(body_id: str) -> str:
+    """``/humans/bodies/<body_id>/urdf`` (std_msgs/String, latched, read by libhri)."""
+    check_body_id(body_id)
+    return f"/humans/bodies/{body_id}/urdf"
+
+
+def body_frame(body_id: str) -> str:
+    """``body_<body_id>``: REP-155's body root frame (the URDF's root link)."""
+    check_body_id(body_id)
+    return f"body_{body_id}"
+
+
+# -- Euler decompositions of (..., 3, 3) rotations; each returns (first, middle, third) ----
+def _zxy(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``m = Rz(a) Rx(b) Ry(c)``, ``b`` in [-pi/2, pi/2]."""
+    cos_b = np.hypot(m[..., 0, 1], m[..., 1, 1])
+    b = np.arctan2(m[..., 2, 1], cos_b)
+    lock = cos_b < _GIMBAL
+    a = np.where(lock, 0.0, np.arctan2(-m[..., 0, 1], m[..., 1, 1]))
+    c = np.where(lock, np.arctan2(m[..., 0, 2], m[..., 0, 0]),
+                 np.arctan2(-m[..., 2, 0], m[..., 2, 2]))
+    return a, b, c
+
+
+def _xzy(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``m = Rx(a) Rz(b) Ry(c)``, ``b`` in [-pi/2, pi/2]."""
+    cos_b = np.hypot(m[..., 1, 1], m[..., 2, 1])
+    b = np.arctan2(-m[..., 0, 1], cos_b)
+    lock = cos_b < _GIMBAL
+    a = np.where(lock, 0.0, np.arctan2(m[..., 2, 1], m[..., 1, 1]))
+    c = np.where(lock, np.arctan2(-m[..., 2, 0], m[..., 2, 2]),
+                 np.arctan2(m[..., 0, 2], m[..., 0, 0]))
+    return a, b, c
+
+
+def _zxz(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``m = Rz(a) Rx(b) Rz(c)``, ``b`` in [0, pi]."""
+    sin_b = np.hypot(m[..., 0, 2], m[..., 1, 2])
+    b = np.arctan2(sin_b, m[..., 2, 2])
+    lock = sin_b < _GIMBAL
+    a = np.where(lock, 0.0, np.arctan2(m[..., 0, 2], -m[..., 1, 2]))
+    c = np.where(lock, np.arctan2(-m[..., 0, 1], m[..., 0, 0]),
+                 np.arctan2(m[..., 2, 0], m[..., 2, 1]))
+    return a, b, c
+
+
+def _alternative(a: np.ndarray, b: np.ndarray, c: np.ndarray,
+                 proper: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The other Euler solution of the same rotation (proper: Z-X-Z; else Tait-Bryan)."""
+    return a + np.pi, (-b if proper else np.pi - b), c + np.pi
+
+
+def _within_limits(names: tuple[str, str, str],
+                   *candidates: tuple[np.ndarray, ...]) -> list[np.ndarray]:
+    """Of equivalent joint triples, the one least outside ``names``' limits (first on ties).
+
+    Each angle is first wrapped to within pi of its range's middle.
+    """
+    low = np.array([JOINT_LIMITS[n][0] for n in names])
+    high = np.array([JOINT_LIMITS[n][1] for n in names])
+    stack = _wrap_near(np.stack([np.stack(c, axis=-1) for c in candidates]), low, high)
+    outside = (np.maximum(low - stack, 0) + np.maximum(stack - high, 0)).sum(-1)
+    best = np.argmin(outside, axis=0)                                     # (N,)
+    chosen = np.take_along_axis(stack, best[None, :, None], axis=0)[0]    # (N, 3)
+    return [chosen[:, k] for k in range(3)]
+
+
+def _negate_first(abc: tuple[np.ndarray, np.ndarray, np.ndarray]
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return -abc[0], abc[1], abc[2]
+
+
+def _root(params: np.ndarray, torso: np.ndarray
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Root yaw and roll and the waist angle: ``R_torso = Rz(yaw) Rx(roll) Ry(waist)``.
+
+    The principal Z-X-Y split of the torso relative to the body's yaw frame (``|roll| <=
+    pi/2``: the root stays upright), ``(N,)`` each, rad.
+    """
+    yaw = params[:, PARAM_INDEX["body_yaw"]]
+    g, roll, waist = _zxy(np.swapaxes(rot_z(yaw), -1, -2) @ torso)
+    return yaw + g, roll, waist
+
+
+def joint_state_values(params: np.ndarray) -> np.ndarray:
+    """JointState positions (rad) of ``(..., 24)`` parameters: ``(..., 20)``.
+
+    In :func:`joint_names` order, angles about human_description's joint axes (module
+    docstring), to be drawn under the ``body_<id>`` of :func:`body_root_transform`.
+    """
+    p = check_params(params, "params").astype(float)
+    lead = p.shape[:-1]
+    p = p.reshape(-1, N_PARAMS)
+    pose = forward_kinematics(p, _ANY_SHAPE)
+    torso = pose.rotations[:, PART_INDEX["torso"]]
+    torso_t = np.swapaxes(torso, -1, -2)
+    root_yaw, root_roll, waist = _root(p, torso)
+    root_t = np.swapaxes(rot_z(root_yaw) @ rot_x(root_roll), -1, -2)
+    out = np.empty((len(p), N_JOINT_STATES))
+
+    def put(names: tuple[str, ...], values: list[np.ndarray]) -> None:
+        for name, v in zip(names, values, strict=True):
+            out[:, _COLUMN[name]] = v
+
+    out[:, _COLUMN["waist"]] = waist
+    hr, hy, hp = _xzy(torso_t @ pose.rotations[:, PART_INDEX["head"]])
+    put(("r_head", "y_head", "p_head"), [hr, hy, -hp])
+    for side, s in (("left", "l"), ("right", "r")):
+        mirror = _MIRROR if s == "r" else np.eye(3)
+        upper_arm = pose.rotations[:, PART_INDEX[f"{side}_upper_arm"]] @ _PART_TO_CHAIN
+        a, b, c = _zxz(mirror @ torso_t @ upper_arm @ mirror)
+        names = (f"{s}_y_shoulder", f"{s}_p_shoulder", f"{s}_r_shoulder")
+        put(names, _within_limits(names, (-a, b, c), _negate_first(
+            _alternative(a, b, c, proper=True))))
+        out[:, _COLUMN[f"{s}_elbow"]] = p[:, PARAM_INDEX[f"{side}_elbow_flexion"]]
+
+        thigh = pose.rotations[:, PART_INDEX[f"{side}_thigh"]] @ _PART_TO_CHAIN
+        a, b, c = _zxy(mirror @ root_t @ thigh @ mirror)
+        yaw_sign = -1.0 if s == "l" else 1.0
+        alt = _alternative(a, b, c, proper=False)
+        names = (f"{s}_y_hip", f"{s}_p_hip", f"{s}_r_hip")
+        put(names, _within_limits(names, (yaw_sign * a, b, -c),
+                                  (yaw_sign * alt[0], alt[1], -alt[2])))
+        out[:, _COLUMN[f"{s}_knee"]] = -p[:, PARAM_INDEX[f"{side}_knee_flexion"]]
+    return out.reshape(lead + (N_JOINT_STATES,))
+
+
+def body_root_transform(params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The ``world -> body_<id>`` transform of ``(..., 24)`` parameters.
+
+    Returns ``(translation (..., 3) in m, rotation quaternion (..., 4) as x, y, z, w)``:
+    origin at the pelvis (the hip midpoint), x forward and z toward the head: the body's
+    yaw plus the part of the torso lean the URDF's waist cannot take (module docstring).
+    """
+    p = check_params(params, "params").astype(float)
+    lead = p.shape[:-1]
+    p = p.reshape(-1, N_PARAMS)
+    torso = forward_kinematics(p, _ANY_SHAPE).rotations[:, PART_INDEX["torso"]]
+    yaw, a, _ = _root(p, torso)
+    # q = q_z(yaw) * q_x(a)
+    cz, sz, cx, sx = np.cos(yaw / 2), np.sin(yaw / 2), np.cos(a / 2), np.sin(a / 2)
+    quat = np.stack([cz * sx, sz * sx, sz * cx, cz * cx], axis=-1)
+    translation = p[:, [PARAM_INDEX[n] for n in ("root_x", "root_y", "root_z")]]
+    return translation.reshape(lead + (3,)), quat.reshape(lead + (4,))

@@ -78,7 +78,11 @@ def test_joint_state_names_and_values(body):
     assert all(n.endswith("_abc12") for n in msg.name)
     np.testing.assert_array_equal(msg.position, rep155.joint_state_values(params))
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == divmod(STAMP, 10**9)
-    assert msg.name[msg.position.index(0.7)] == "body_yaw_abc12"
+    # angles about human_description's axes: elbow as ours, knee negative; the yaw is
+    # the root transform's, not a joint
+    position = dict(zip(msg.name, msg.position, strict=True))
+    assert position["l_elbow_abc12"] == 0.5 and position["r_knee_abc12"] == -0.3
+    assert len(msg.name) == 20 and "body_yaw_abc12" not in position
 
 
 def test_body_pose_is_the_yaw_about_z_at_the_pelvis(body):

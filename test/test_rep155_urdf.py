@@ -1,0 +1,266 @@
+# Copyright 2026 hppf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The REP-155 URDF and joint values: the URDF's own forward kinematics draws our joints.
+
+The URDF is walked here with xml.etree and a few lines of numpy (origin xyz/rpy, then the
+joint's axis-angle rotation, as robot_state_publisher does), independently of
+``hppf_ros.model.kinematics``, from the published joint values and the ``world -> body_<id>``
+transform, and compared with our 15 HumanEva joints on the shipped CMU clips fitted into our
+model and on random poses.
+"""
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+from hppf_ros import rep155
+from hppf_ros.commands.fit import fit_clip
+from hppf_ros.data.clips import shipped_clips
+from hppf_ros.joints import JOINT_NAMES
+from hppf_ros.model.kinematics import joint_positions
+from hppf_ros.model.params import HIGH, LOW, N_PARAMS, PARAM_INDEX
+from hppf_ros.model.shape import BodyShape
+from hppf_ros.rep155_urdf import body_urdf
+
+BODY = "b7x"
+
+# ros4hri human_description urdf/human-tpl.xacro (ROS 2 branch), written out by hand:
+# joint -> (parent, axis, lower, upper); None axis = fixed.
+HUMAN_DESCRIPTION = {
+    "waist": ("body", (0, 1, 0), -0.2, 1.0),
+    "torso": ("waist", None, None, None),
+    "r_head": ("torso", (1, 0, 0), -1.0, 1.0),
+    "y_head": ("r_head", (0, 0, 1), -1.4, 1.4),
+    "p_head": ("y_head", (0, -1, 0), -1.5, 1.5),
+    "head": ("p_head", None, None, None),
+    **{k: v for s, m in (("l", 1), ("r", -1)) for k, v in {
+        f"{s}_y_shoulder": ("torso", (0, 0, -m), -1.1, 1.9),
+        f"{s}_p_shoulder": (f"{s}_y_shoulder", (m, 0, 0), -0.4, 3.3),
+        f"{s}_r_shoulder": (f"{s}_p_shoulder", (0, 0, m), -1.7, 1.5),
+        f"{s}_elbow": (f"{s}_shoulder", (0, -1, 0), 0.0, 2.5),
+        f"{s}_wrist": (f"{s}_elbow", None, None, None),
+        f"{s}_y_hip": ("body", (0, 0, -1), -0.1, 0.6),
+        f"{s}_p_hip": (f"{s}_y_hip", (m, 0, 0), -0.4, 3.3),
+        f"{s}_r_hip": (f"{s}_p_hip", (0, -1, 0), -0.4, 0.7),
+        f"{s}_knee": (f"{s}_hip", (0, -1, 0), -2.5, 0.0),
+        f"{s}_ankle": (f"{s}_knee", None, None, None),
+    }.items()},
+}
+# The child link of a joint is the joint's name, except the limb segments' revolute joints.
+CHILD = {f"{s}_r_shoulder": f"{s}_shoulder" for s in "lr"} | {
+    f"{s}_r_hip": f"{s}_hip" for s in "lr"}
+# Our HumanEva joint -> the URDF link whose origin it is ("head": the top of the head sphere).
+FRAME_OF = {"pelvis": "body", "thorax": "r_head", "head": "head"} | {
+    f"{side}_{j}": f"{s}_{j}" for side, s in (("left", "l"), ("right", "r"))
+    for j in ("shoulder", "elbow", "wrist", "hip", "knee", "ankle")}
+
+
+def _rot(axis, angle):
+    """Rodrigues: rotations ``(N, 3, 3)`` by ``angle (N,)`` about the unit ``axis``."""
+    k = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    a = np.asarray(angle, float)[:, None, None]
+    return np.eye(3) + np.sin(a) * K + (1 - np.cos(a)) * (K @ K)
+
+
+def _rpy(r, p, y):
+    """URDF rpy: fixed-axis roll, pitch, yaw = ``Rz(y) Ry(p) Rx(r)``."""
+    def one(axis, a):
+        return _rot(axis, [a])[0]
+    return one((0, 0, 1), y) @ one((0, 1, 0), p) @ one((1, 0, 0), r)
+
+
+def _floats(text):
+    return np.array([float(v) for v in text.split()])
+
+
+class Urdf:
+    def __init__(self, text):
+        self.root = ET.fromstring(text)
+        self.joints = {j.get("name"): j for j in self.root.findall("joint")}
+        self.links = {link.get("name"): link for link in self.root.findall("link")}
+
+    def base_link(self):
+        children = {j.find("child").get("link") for j in self.joints.values()}
+        (base,) = set(self.links) - children
+        return base
+
+    def forward(self, positions, root_R, root_t):
+        """World (R (N,3,3), t (N,3)) of every link for joint ``positions`` {name: (N,)}."""
+        frames = {self.base_link(): (root_R, root_t)}
+        pending = list(self.joints.values())
+        while pending:
+            j = pending.pop(0)
+            parent = j.find("parent").get("link")
+            if parent not in frames:
+                pending.append(j)
+                continue
+            R, t = frames[parent]
+            o = j.find("origin")
+            R_o, t_o = _rpy(*_floats(o.get("rpy"))), _floats(o.get("xyz"))
+            R_c = R @ R_o
+            t_c = t + R @ t_o
+            if j.get("type") == "revolute":
+                R_c = R_c @ _rot(_floats(j.find("axis").get("xyz")), positions[j.get("name")])
+            frames[j.find("child").get("link")] = (R_c, t_c)
+        return frames
+
+    def head_top(self, frames):
+        """Top of the head link's first sphere (its visual origin + radius along z)."""
+        visual = self.links[f"head_{BODY}"].find("visual")
+        radius = float(visual.find("geometry/sphere").get("radius"))
+        centre = _floats(visual.find("origin").get("xyz"))
+        R, t = frames[f"head_{BODY}"]
+        return t + R @ (centre + [0, 0, radius])
+
+
+def _quat_to_matrix(q):
+    x, y, z, w = np.moveaxis(q, -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
+
+
+def urdf_joints(params, shape):
+    """Our 15 joints ``(N, 15, 3)`` as the URDF draws them from the published values."""
+    urdf = Urdf(body_urdf(shape, BODY))
+    values = rep155.joint_state_values(params)
+    names = rep155.joint_names(BODY)
+    positions = {n: values[:, k] for k, n in enumerate(names)}
+    t, q = rep155.body_root_transform(params)
+    frames = urdf.forward(positions, _quat_to_matrix(q), t)
+    out = np.empty((len(params), len(JOINT_NAMES), 3))
+    for k, joint in enumerate(JOINT_NAMES):
+        out[:, k] = (urdf.head_top(frames) if joint == "head"
+                     else frames[f"{FRAME_OF[joint]}_{BODY}"][1])
+    return out
+
+
+def errors_mm(params, shape):
+    """Per-joint distance ``(N, 15)`` in mm, URDF against our kinematics."""
+    ours = joint_positions(params, shape)
+    return 1000 * np.linalg.norm(urdf_joints(params, shape) - ours, axis=-1)
+
+
+@pytest.fixture(scope="module")
+def fits():
+    return [fit_clip(p.stem, 2.0) for p in shipped_clips()]
+
+
+def test_the_urdf_has_human_descriptions_links_joints_axes_and_limits():
+    urdf = Urdf(body_urdf(BodyShape.default(), BODY))
+    assert urdf.base_link() == f"body_{BODY}"
+    assert set(urdf.joints) == {f"{n}_{BODY}" for n in HUMAN_DESCRIPTION}
+    expected_links = {"body"} | {CHILD.get(n, n) for n in HUMAN_DESCRIPTION}
+    assert set(urdf.links) == {f"{n}_{BODY}" for n in expected_links}
+    assert len(urdf.links) == 27 and len(urdf.joints) == 26
+    for name, (parent, axis, lower, upper) in HUMAN_DESCRIPTION.items():
+        j = urdf.joints[f"{name}_{BODY}"]
+        assert j.find("parent").get("link") == f"{parent}_{BODY}", name
+        assert j.find("child").get("link") == f"{CHILD.get(name, name)}_{BODY}", name
+        assert _floats(j.find("origin").get("rpy")).tolist() == [0, 0, 0], name
+        if axis is None:
+            assert j.get("type") == "fixed" and j.find("axis") is None, name
+            continue
+        assert j.get("type") == "revolute", name
+        assert _floats(j.find("axis").get("xyz")).tolist() == list(axis), name
+        limit = j.find("limit")
+        assert (float(limit.get("lower")), float(limit.get("upper"))) == (lower, upper), name
+
+
+def test_every_published_joint_is_a_revolute_joint_of_the_urdf():
+    urdf = Urdf(body_urdf(BodyShape.default(), BODY))
+    revolute = {n for n, j in urdf.joints.items() if j.get("type") == "revolute"}
+    assert rep155.joint_names(BODY) == [f"{n}_{BODY}" for n in rep155.JOINT_BASE_NAMES]
+    assert set(rep155.joint_names(BODY)) == revolute and len(revolute) == 20
+
+
+def test_the_urdf_is_sized_from_the_subjects_shape(fits):
+    shape = fits[0].shape
+    urdf = Urdf(body_urdf(shape, BODY))
+    xyz = {n[:-len(BODY) - 1]: _floats(j.find("origin").get("xyz"))
+           for n, j in urdf.joints.items()}
+    lengths = dict(zip(("torso", "head", "lua", "lla", "rua", "rla", "lt", "ls", "rt", "rs"),
+                       shape.lengths, strict=True))
+    np.testing.assert_allclose(xyz["l_elbow"], [0, 0, -lengths["lua"]], atol=1e-9)
+    np.testing.assert_allclose(xyz["r_wrist"], [0, 0, -lengths["rla"]], atol=1e-9)
+    np.testing.assert_allclose(xyz["r_knee"], [0, 0, -lengths["rt"]], atol=1e-9)
+    np.testing.assert_allclose(xyz["l_ankle"], [0, 0, -lengths["ls"]], atol=1e-9)
+    np.testing.assert_allclose(xyz["l_y_hip"], [0, shape.hip_half_width, 0], atol=1e-9)
+    np.testing.assert_allclose(xyz["r_y_shoulder"], shape.shoulder_offset * [1, -1, 0],
+                               atol=1e-9)
+    # the head pivot is the thorax: torso plus neck is our torso length
+    assert xyz["torso"][2] + xyz["r_head"][2] == pytest.approx(lengths["torso"], abs=1e-9)
+
+
+def test_the_zero_pose_publishes_zeros_and_an_upright_root():
+    params = np.zeros((1, N_PARAMS))
+    params[0, PARAM_INDEX["root_z"]] = 1.0
+    values = rep155.joint_state_values(params)
+    np.testing.assert_allclose(values, 0.0, atol=1e-12)
+    t, q = rep155.body_root_transform(params[0])
+    np.testing.assert_allclose(t, [0, 0, 1.0])
+    np.testing.assert_allclose(q, [0, 0, 0, 1], atol=1e-12)
+
+
+def test_an_upright_body_has_a_pure_yaw_root_at_the_pelvis():
+    rng = np.random.default_rng(3)
+    params = rng.uniform(LOW, HIGH, (50, N_PARAMS))
+    params[:, PARAM_INDEX["spine_tilt"]] = 0.0
+    t, q = rep155.body_root_transform(params)
+    np.testing.assert_allclose(t, params[:, :3])
+    R = _quat_to_matrix(q)
+    yaw = params[:, PARAM_INDEX["body_yaw"]]
+    np.testing.assert_allclose(R[:, :, 0], np.stack([np.cos(yaw), np.sin(yaw), 0 * yaw], -1),
+                               atol=1e-12)
+    np.testing.assert_allclose(R[:, :, 2], [[0, 0, 1]] * 50, atol=1e-12)
+    assert np.allclose(np.linalg.norm(q, axis=-1), 1)
+
+
+def test_values_are_batched_over_frames(fits):
+    params = fits[4].params                       # the punch: arms and torso move
+    batch = rep155.joint_state_values(params)
+    assert batch.shape == (len(params), 20)
+    for k in (0, len(params) // 2, len(params) - 1):
+        np.testing.assert_allclose(rep155.joint_state_values(params[k]), batch[k], atol=1e-12)
+
+
+def test_the_urdf_draws_the_fitted_cmu_clips_within_20_mm(fits):
+    per_clip = {f.name: errors_mm(f.params, f.shape) for f in fits}
+    everything = np.concatenate(list(per_clip.values()))
+    assert len(everything) > 200
+    print(f"\nURDF vs model joints on {len(everything)} fitted CMU frames: mean "
+          f"{everything.mean():.2f} mm, per joint "
+          f"{dict(zip(JOINT_NAMES, np.round(everything.mean(0), 1), strict=True))}, "
+          f"max {everything.max():.1f} mm")
+    assert everything.mean() <= 20.0
+    assert max(e.mean() for e in per_clip.values()) <= 20.0
+    # exact (to the URDF's nanometre rounding) wherever the URDF has the degrees of
+    # freedom: all but the legs, which a sideways lean of the torso displaces
+    legs = [k for k, n in enumerate(JOINT_NAMES) if n.split("_")[-1] in ("hip", "knee",
+                                                                         "ankle")]
+    assert np.delete(everything, legs, axis=1).max() < 1e-5
+
+
+def test_the_urdf_draws_random_poses_within_range(fits):
+    rng = np.random.default_rng(11)
+    params = rng.uniform(LOW, HIGH, (2000, N_PARAMS))
+    err = errors_mm(params, fits[8].shape)
+    print(f"\nURDF vs model joints on {len(params)} random poses: mean {err.mean():.2f} mm, "
+          f"per joint {dict(zip(JOINT_NAMES, np.round(err.mean(0), 1), strict=True))}")
+    assert err.mean() <= 20.0
