@@ -19,6 +19,10 @@ in the real HumanEva-II layout (calibration, 60 Hz PNG frames of four cameras, b
 frames, sync files, mocap ``.mat`` and ``.mp``), so the HumanEva reader and
 ``hppf humaneva2bag`` treat it exactly like the real data set. Ground truth comes out of
 the mocap files through the toolbox conversion; see ``hppf_ros.data.synth.markers``.
+
+``--absent 0:1.5,6:8`` takes the subject out of the capture volume for those windows of
+sequence time (seconds from the first frame): the frames show the empty room and have no
+ground truth (the subject not yet there at the start, or walking out and back in).
 """
 
 from __future__ import annotations
@@ -27,6 +31,22 @@ import argparse
 import dataclasses
 from pathlib import Path
 from typing import Any
+
+
+def absent_windows(text: str) -> tuple[tuple[float, float], ...]:
+    """``"0:1.5,6:8"`` -> ``((0.0, 1.5), (6.0, 8.0))`` (seconds); argparse's type for --absent."""
+    windows = []
+    for part in (p.strip() for p in text.split(",")):
+        try:
+            a, b = (float(v) for v in part.split(":"))
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected START:END seconds, comma-separated (e.g. 0:1.5,6:8), got {part!r}"
+            ) from None
+        if not (0.0 <= a < b):
+            raise argparse.ArgumentTypeError(f"window {part!r}: need 0 <= START < END")
+        windows.append((a, b))
+    return tuple(windows)
 
 
 def register(subparsers: Any) -> None:
@@ -47,6 +67,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--width", type=int, default=656, help="image width, px (default 656)")
     p.add_argument("--height", type=int, default=490, help="image height, px (default 490)")
+    p.add_argument("--absent", type=absent_windows, default=(), metavar="A:B[,A:B...]",
+                   help="windows of sequence time, s, with the subject out of view: empty "
+                        "room, no ground truth (e.g. 0:1.5,6:8)")
     p.add_argument("--force", action="store_true",
                    help="replace an existing <out>/<subject> once the new one is complete "
                         "(only one hppf synth wrote)")
@@ -71,13 +94,15 @@ def run(args: argparse.Namespace) -> int:
     clip = load_clip(args.clip)
     params = SynthParams(
         subject=args.subject, action=args.action, trial=args.trial,
-        start_s=args.start, seconds=args.seconds,
+        start_s=args.start, seconds=args.seconds, absent_s=args.absent,
         rig=dataclasses.replace(RigSpec(), n_cameras=args.cameras, width=args.width,
                                 height=args.height),
     )
     result = write_sequence(clip, args.out, params, np.random.default_rng(args.seed),
                             force=args.force, progress=lambda m: print(m, flush=True))
     mark_directory(result.subject_dir)
+    absent = f" (subject absent in {int(result.absent.sum())})" if result.absent.any() else ""
     print(f"wrote {result.subject_dir}: {result.n_frames} frames x {len(result.cameras)} "
-          f"cameras, camera radius {result.radius_m:.2f} m, {result.render_seconds:.1f} s")
+          f"cameras{absent}, camera radius {result.radius_m:.2f} m, "
+          f"{result.render_seconds:.1f} s")
     return 0

@@ -23,17 +23,20 @@ temporary sibling that is renamed into place only when complete.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import os
 import shutil
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from hppf_ros import __version__
 from hppf_ros.data.clips import load_clip
+
+if TYPE_CHECKING:
+    from hppf_ros.data.synth.writer import SynthParams
 
 DEFAULT_CLIP = "cmu_07_01_walk"
 DEFAULT_SEED = 0
@@ -50,18 +53,24 @@ def default_cache_dir() -> Path:
     return Path.cwd() / "cache"
 
 
-def cache_key(clip: str, seed: int, params: object) -> str:
-    """Hash of everything that determines the rendered files."""
+def cache_key(clip: str, seed: int, params: SynthParams) -> str:
+    """Hash of everything that determines the rendered files.
+
+    The parameters enter as :func:`~hppf_ros.data.synth.writer.params_record`, which leaves
+    out an empty ``absent_s``: only a sequence with absence gets a new parameter record.
+    """
+    from hppf_ros.data.synth.writer import params_record
+
     h = hashlib.sha256()
     h.update(json.dumps({"clip": clip, "seed": seed, "version": __version__,
-                         "params": dataclasses.asdict(params)}, sort_keys=True).encode())
+                         "params": params_record(params)}, sort_keys=True).encode())
     for src in sorted(Path(__file__).parent.glob("*.py")):
         h.update(src.name.encode())
         h.update(src.read_bytes())
     return h.hexdigest()[:16]
 
 
-def cached_sequence(clip: str, params: object, seed: int,
+def cached_sequence(clip: str, params: SynthParams, seed: int,
                     cache_dir: str | Path | None = None) -> Path:
     """Dataset root of a sequence (contains ``<subject>/``), rendering it if not cached."""
     from hppf_ros.data.synth.writer import write_sequence

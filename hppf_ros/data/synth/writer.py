@@ -30,6 +30,16 @@ Timing: the clip (120 Hz) is centred horizontally in the capture area; video fra
 is mocap row ``2F - 1`` (hardware sync, ``.ofs`` = 1, 1, 2). The mocap trial has
 ``2 n + 2`` rows (humaneva.md 7.4); rows past the clip's end repeat its last sample.
 
+Absence (``SynthParams.absent_s``): during each window ``[a, b)`` s of sequence time
+(frame F is at ``(F - 1) / 60`` s) the subject is out of the capture volume. Those frames
+show the empty room (background plus the same sensor noise) in every camera, and their
+mocap rows hold zeros, which is how Vicon writes lost markers: the toolbox's validity test
+(humaneva.md 3.9) then marks the frame invalid, the reader gives no ground truth for it and
+``hppf humaneva2bag`` writes no ``/ground_truth/joints`` message. The clip's time runs on
+while the subject is away, so the subject reappears where the clip is at the window's end
+(a tracker sees a jump, as after a walk out of view and back). Cameras, body and room are
+planned from the whole clip as without absence, so every other file keeps its bytes.
+
 The subject folder is assembled in a hidden temporary sibling and renamed into place
 when complete, so an interrupted run leaves no half-written sequence.
 """
@@ -86,6 +96,39 @@ class SynthParams:
     n_background: int = 10            # empty-room frames per camera
     image_prefix: str = "img_"
     png_compression: int = 1
+    #: Windows ``(start, end)`` of sequence time, s, in which the subject is absent.
+    absent_s: tuple[tuple[float, float], ...] = ()
+
+
+def params_record(params: SynthParams) -> dict:
+    """``params`` as JSON-ready data: the cache key's and the manifest's view of them.
+
+    ``absent_s`` appears only when set, so a sequence without absence has the record (and
+    hence the cache folder and the manifest bytes) it had before absence existed.
+    """
+    record = dataclasses.asdict(params)
+    if not params.absent_s:
+        del record["absent_s"]
+    return record
+
+
+def absent_frames(n_frames: int, absent_s: tuple[tuple[float, float], ...]) -> np.ndarray:
+    """``(n_frames,)`` bool: video frame ``F = i + 1`` is absent if ``a <= i / 60 < b``.
+
+    A window must be ``0 <= a < b`` and start inside the sequence; it may run past the
+    end (absent to the end).
+    """
+    duration_s = n_frames / VIDEO_RATE_HZ
+    times_s = np.arange(n_frames) / VIDEO_RATE_HZ
+    out = np.zeros(n_frames, dtype=bool)
+    for a, b in absent_s:
+        if not (math.isfinite(a) and math.isfinite(b) and 0.0 <= a < b):
+            raise SynthError(f"--absent {a:g}:{b:g}: need 0 <= start < end (seconds)")
+        if a >= duration_s:
+            raise SynthError(f"--absent {a:g}:{b:g}: starts after the sequence's end "
+                             f"({duration_s:.3f} s, {n_frames} frames)")
+        out |= (times_s >= a - 1e-9) & (times_s < b - 1e-9)
+    return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,7 +137,8 @@ class SynthResult:
 
     ``targets_m[F - 1]`` are the 15 HumanEva joints of video frame F (world metres) that
     the toolbox conversion of the written mocap reproduces; they equal the clip's
-    ``joints15`` at ``clip_indices`` plus ``offset_m`` except the head (see ``markers``).
+    ``joints15`` at ``clip_indices`` plus ``offset_m`` except the head (see ``markers``),
+    and are NaN where ``absent`` (no ground truth: the subject is out of view).
     """
 
     root: Path
@@ -106,6 +150,7 @@ class SynthResult:
     targets_m: np.ndarray       # (n, 15, 3)
     n_frames: int
     render_seconds: float
+    absent: np.ndarray          # (n,) bool: frames without the subject (and ground truth)
 
 
 def _sequence_dirname(p: SynthParams, cam: str) -> str:
@@ -152,7 +197,8 @@ class SynthPlan:
     shape: BodyShape
     body: BodyGeometry          # one entry per mocap row
     mocap: MocapTrials
-    targets_m: np.ndarray       # (n, 15, 3) ground truth per video frame
+    targets_m: np.ndarray       # (n, 15, 3) ground truth per video frame, NaN when absent
+    absent: np.ndarray          # (n,) bool: the subject is out of the capture volume
     cameras: list[Camera]       # as a reader gets them from the written .cal files
     radius_m: float
     scene: Scene
@@ -194,10 +240,21 @@ def plan_sequence(clip: Clip, params: SynthParams, rng: np.random.Generator) -> 
     cameras, radius = fit_rig(params.rig, visible, rig_rng)
     cameras = [_as_written(c) for c in cameras]
     check_visibility(cameras, visible, params.rig.margin_px / 2)
+    absent = absent_frames(n, params.absent_s)
+    if absent.any():
+        # frame F reads mocap rows 2F-1 and 2F (1-based): lost markers are zeros there
+        dynamic = mocap.dynamic_mm.copy()
+        lost = np.flatnonzero(absent)
+        dynamic[2 * lost] = 0.0
+        dynamic[2 * lost + 1] = 0.0
+        mocap = dataclasses.replace(mocap, dynamic_mm=dynamic)
+        targets_m = targets_m.copy()
+        targets_m[absent] = np.nan
     return SynthPlan(
         params=params, clip=clip, n_frames=n, rows=rows, offset_m=offset, shape=shape,
-        body=body, mocap=mocap, targets_m=targets_m, cameras=cameras, radius_m=radius,
-        scene=Scene.sample(radius + ROOM_MARGIN_M, scene_rng), noise_rng=noise_rng,
+        body=body, mocap=mocap, targets_m=targets_m, absent=absent, cameras=cameras,
+        radius_m=radius, scene=Scene.sample(radius + ROOM_MARGIN_M, scene_rng),
+        noise_rng=noise_rng,
     )
 
 
@@ -238,8 +295,8 @@ def write_sequence(clip: Clip, root: str | Path, params: SynthParams,
             img_dir = tmp / "Image_Data" / _sequence_dirname(params, cam.name)
             img_dir.mkdir(parents=True)
             for f in range(n):
-                image, _ = render_body(view, plan.body, plan.shape.palette, 2 * f,
-                                       background, depth)
+                image = background if plan.absent[f] else render_body(
+                    view, plan.body, plan.shape.palette, 2 * f, background, depth)[0]
                 _write_png(img_dir / f"{params.image_prefix}{f + 1:0{digits}d}.png",
                            add_sensor_noise(image, params.noise_sigma, cam_rng),
                            params.png_compression)
@@ -258,7 +315,7 @@ def write_sequence(clip: Clip, root: str | Path, params: SynthParams,
     result = SynthResult(
         root=root, subject_dir=final, cameras=plan.cameras, radius_m=plan.radius_m,
         offset_m=plan.offset_m, clip_indices=plan.video_indices, targets_m=plan.targets_m,
-        n_frames=n, render_seconds=time.perf_counter() - t_start,
+        n_frames=n, render_seconds=time.perf_counter() - t_start, absent=plan.absent,
     )
     _write_manifest(root, clip, params, result, plan.mocap.p11_mm)
     return result
@@ -293,7 +350,7 @@ def _write_manifest(root: Path, clip: Clip, params: SynthParams, result: SynthRe
     info = {
         "generator": f"hppf_ros {__version__} hppf synth",
         "clip": clip.name,
-        "params": dataclasses.asdict(params),
+        "params": params_record(params),
         "frames": result.n_frames,
         "cameras": [c.name for c in result.cameras],
         "camera_radius_m": result.radius_m,
@@ -303,5 +360,7 @@ def _write_manifest(root: Path, clip: Clip, params: SynthParams, result: SynthRe
         "ground_truth": "15 joints = clip joints15 + offset, except the head: thorax origin + "
                         "316.103 mm toward the clip's Head_end (toolbox constant)",
     }
+    if result.absent.any():
+        info["absent_frames"] = [int(f) + 1 for f in np.flatnonzero(result.absent)]
     path = root / f"synth_{params.subject}_{params.action}_{params.trial}.json"
     path.write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
