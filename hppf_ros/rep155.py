@@ -62,11 +62,17 @@ the ``world -> body_<id>`` transform only.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
+from hppf_ros.joints import JOINT_INDEX, N_JOINTS
 from hppf_ros.model.kinematics import _wrap_near, forward_kinematics, rot_x, rot_z
 from hppf_ros.model.params import N_PARAMS, PARAM_INDEX, check_params
 from hppf_ros.model.shape import PART_INDEX, BodyShape
+
+if TYPE_CHECKING:
+    from hppf_ros.camera import Camera
 
 #: human_description's revolute joints, in the order hri_fullbody publishes them.
 JOINT_BASE_NAMES: tuple[str, ...] = (
@@ -265,3 +271,41 @@ def body_root_transform(params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     quat = np.stack([cz * sx, sz * sx, sz * cx, cz * cx], axis=-1)
     translation = p[:, [PARAM_INDEX[n] for n in ("root_x", "root_y", "root_z")]]
     return translation.reshape(lead + (3,)), quat.reshape(lead + (4,))
+
+
+#: hri_msgs/Skeleton2D's 18 keypoints (OpenPose COCO order) -> our HumanEva joint, or None
+#: where the model has no such point (nose, eyes, ears: published with confidence 0).
+SKELETON2D_JOINTS: tuple[str | None, ...] = (
+    None, "thorax",
+    "right_shoulder", "right_elbow", "right_wrist",
+    "left_shoulder", "left_elbow", "left_wrist",
+    "right_hip", "right_knee", "right_ankle",
+    "left_hip", "left_knee", "left_ankle",
+    None, None, None, None,
+)
+
+
+def skeleton2d_keypoints(joints15: np.ndarray, camera: Camera) -> np.ndarray:
+    """Skeleton2D keypoints ``(18, 3)``: normalised image x, y in [0, 1] and a confidence.
+
+    ``joints15 (15, 3)`` are world joints (m, ``hppf_ros.joints.JOINT_NAMES`` order),
+    projected with ``camera`` (distortion included). x, y are measured from the image's
+    top-left corner in image widths and heights (pixel centres at ``(u + 0.5) / width``).
+    The confidence is 1 for a joint in front of the camera and inside the image, else 0
+    (its x, y then clipped into [0, 1]); the keypoints the model lacks are ``(0, 0, 0)``.
+    """
+    joints = np.asarray(joints15, dtype=float)
+    if joints.shape != (N_JOINTS, 3):
+        raise ValueError(f"joints15: expected ({N_JOINTS}, 3), got {joints.shape}")
+    uv, valid = camera.project(joints)
+    size = np.array([camera.width, camera.height], dtype=float)
+    xy = (uv + 0.5) / size
+    inside = valid & np.all((xy >= 0) & (xy <= 1), axis=-1)
+    out = np.zeros((len(SKELETON2D_JOINTS), 3))
+    for k, name in enumerate(SKELETON2D_JOINTS):
+        if name is None:
+            continue
+        j = JOINT_INDEX[name]
+        out[k, :2] = np.clip(np.nan_to_num(xy[j]), 0.0, 1.0)
+        out[k, 2] = float(inside[j])
+    return out
