@@ -26,7 +26,9 @@ import numpy as np
 import pytest
 
 from hppf_ros.ros.sync import (
+    ABSENT,
     ApproximateTimeSynchronizer,
+    CameraSynchronizer,
     ExactTimeSynchronizer,
     SyncedSet,
     SyncStatistics,
@@ -525,3 +527,129 @@ def test_approximate_on_identical_stamps_behaves_like_exact():
     assert [s.stamps_ns for s in sets] == [(t,) * n_inputs for t in frames]
     assert all(s.messages == tuple((i, k) for i in range(n_inputs)) for k, s in enumerate(sets))
     assert sync.statistics.dropped == [0] * n_inputs
+
+
+# --- cameras that fail: CameraSynchronizer -----------------------------------------------
+
+PERIOD = 50 * MS  # a 20 Hz rig
+JITTER = (0, 4 * MS, 0, -3 * MS)  # C2 4 ms late, C4 3 ms early (free-running cameras)
+
+
+def approximate(n, cb):
+    return ApproximateTimeSynchronizer(n, 10, cb, max_interval_ns=50 * MS)
+
+
+def exact(n, cb):
+    return ExactTimeSynchronizer(n, 10, cb)
+
+
+def rig_messages(k: int, cameras=range(4), jitter=JITTER):
+    """Image and camera_info of frame ``k`` of the cameras given: (index, stamp, msg)."""
+    t0 = 1_000_000 * MS
+    return [(2 * c + j, t0 + k * PERIOD + jitter[c], (c, j, k)) for c in cameras for j in (0, 1)]
+
+
+def stamps_for(policy):
+    """Jittered stamps for approximate sync, identical ones for exact sync."""
+    return JITTER if policy is approximate else (0, 0, 0, 0)
+
+
+def cameras_of(synced: SyncedSet) -> list[int]:
+    return sorted({m[0] for m in synced.messages if m is not ABSENT})
+
+
+@pytest.mark.parametrize("policy", [approximate, exact])
+def test_camera_sync_lockstep_jitter_forms_every_set_without_waiting(policy):
+    """Each set is out as soon as its last message is in (a lock-step player sends nothing
+    before the answer), in any arrival order; its stamp is C1's."""
+    out, cb = collector()
+    sync = CameraSynchronizer(4, policy, cb)
+    rng = np.random.default_rng(0)
+    for k in range(120):
+        msgs = rig_messages(k, jitter=stamps_for(policy))
+        for j in rng.permutation(len(msgs)):
+            sync.add(*msgs[j], now_s=k * 1.0)
+        assert len(out) == k + 1, k
+    assert all(cameras_of(s) == [0, 1, 2, 3] for s in out)
+    assert [s.stamp_ns for s in out] == [rig_messages(k)[0][1] for k in range(120)]
+    assert sync.statistics.lower_bound_violations == [0] * 8
+    assert sync.absent_cameras() == []
+
+
+@pytest.mark.parametrize("policy", [approximate, exact])
+def test_camera_sync_lockstep_outage_goes_on_and_takes_the_camera_back(policy):
+    """C4 silent for 16 sets of a lock-step replay: each of those sets is formed without C4
+    once the timeout passed on the steady clock; C4's return puts it back in the sets."""
+    out, cb = collector()
+    sync = CameraSynchronizer(4, policy, cb)
+    silent = range(10, 26)
+    now = 0.0
+    absent_seen = []
+    for k in range(40):
+        cams = [0, 1, 2] if k in silent else [0, 1, 2, 3]
+        for i, s, m in rig_messages(k, cams, stamps_for(policy)):
+            sync.add(i, s, m, now_s=now)
+        if len(out) < k + 1:  # waiting for C4: the node's steady timer polls
+            sync.poll(now + sync.timeout_s / 2)
+            assert len(out) == k, k
+            sync.poll(now + sync.timeout_s)
+        assert len(out) == k + 1, k
+        absent_seen.append(sync.absent_cameras())
+        now += 1.0
+    assert sync.timeout_s == pytest.approx(3 * 0.05)
+    assert [cameras_of(s) for s in out[:10]] == [[0, 1, 2, 3]] * 10
+    assert [cameras_of(s) for s in out[10:26]] == [[0, 1, 2]] * 16
+    # C1 comes first here, so set 26 already had C4's stand-in: C4 is back from set 27.
+    assert cameras_of(out[26]) == [0, 1, 2]
+    assert all(cameras_of(s) == [0, 1, 2, 3] for s in out[27:])
+    assert absent_seen[10:26] == [[3]] * 16 and absent_seen[-1] == []
+    stats = sync.statistics
+    pending = sync.pending()
+    for i in range(8):  # real messages + stand-ins = used + dropped + waiting
+        assert stats.received[i] + sync.absent_sets[i] == \
+            stats.complete_sets + stats.dropped[i] + pending[i]
+    assert sync.absent_sets[6] == sync.absent_sets[7] == 17
+    assert sync.held_back[6] == sync.held_back[7] == 1  # set 26's C4 messages
+
+
+def test_camera_sync_streaming_outage_by_stamp_lag():
+    """Cameras streaming in real time (arrival = stamp): C4 stops; three frame intervals
+    later the sets go on without it, including the ones waiting since it stopped."""
+    out, cb = collector()
+    sync = CameraSynchronizer(4, approximate, cb)
+    for k in range(60):
+        cams = [0, 1, 2] if 20 <= k < 36 else [0, 1, 2, 3]
+        for i, s, m in sorted(rig_messages(k, cams), key=lambda x: x[1]):
+            sync.add(i, s, m, now_s=s * 1e-9)
+    stamps = [s.stamp_ns for s in out]
+    assert stamps == sorted(set(stamps))
+    formed = {(s.stamp_ns - rig_messages(0)[0][1]) // PERIOD: cameras_of(s) for s in out}
+    # Every set is formed, the last too (the lower bounds prove it optimal at once).
+    assert sorted(formed) == list(range(60))
+    assert all(formed[k] == [0, 1, 2] for k in range(20, 36))
+    assert all(formed[k] == [0, 1, 2, 3] for k in range(37, 60))
+
+
+def test_camera_sync_never_below_min_cameras():
+    """Two cameras, one stops: no set of one camera; it is not declared absent."""
+    out, cb = collector()
+    sync = CameraSynchronizer(2, exact, cb)
+    for k in range(10):
+        for i, s, m in rig_messages(k, [0] if k >= 3 else [0, 1], stamps_for(exact)):
+            sync.add(i, s, m, now_s=float(k))
+        sync.poll(k + 0.9)
+    assert [cameras_of(s) for s in out] == [[0, 1]] * 3
+    assert sync.absent_cameras() == []
+    assert sync.pending() == [7, 7, 0, 0]  # C1's frames 3..9 wait for C2 (until the queue)
+
+
+def test_camera_sync_camera_missing_from_the_start():
+    """A camera that never delivers is absent after the timeout; sets go on without it."""
+    out, cb = collector()
+    sync = CameraSynchronizer(3, exact, cb)
+    for k in range(5):
+        for i, s, m in rig_messages(k, [0, 1], stamps_for(exact)):
+            sync.add(i, s, m, now_s=float(k))
+        sync.poll(k + 0.5)
+    assert [cameras_of(s) for s in out] == [[0, 1]] * 5
+    assert sync.absent_cameras() == [2]

@@ -33,6 +33,15 @@ Shared rules of both policies (deliberate, documented choices):
   accepting it could make sets cross. After a clock jump back (looping bag) call ``reset``.
 - Callbacks run after the synchroniser's state is consistent again, in emission order, so a
   callback may raise or even call ``add`` again without corrupting the queues.
+
+``CameraSynchronizer`` wraps either policy for cameras that fail (issue 13, "degrade,
+don't stop"): an input that lags the others by more than a timeout (``timeout_frames``
+frame intervals, measured from the stamps) is declared *absent* and the policy is fed an
+``ABSENT`` placeholder at the reference input's stamps in its place, so sets complete with
+the inputs that deliver (while at least ``min_cameras`` cameras do); its next message newer
+than its last placeholder takes it back. Feeding placeholders instead of rebuilding the
+policy over fewer inputs keeps one policy, its statistics and its duplicate and
+out-of-order history over the whole run.
 """
 
 from __future__ import annotations
@@ -323,6 +332,15 @@ class ApproximateTimeSynchronizer(_Synchronizer):
         """Messages waiting per input (received but neither used nor dropped)."""
         return [len(d) + len(p) for d, p in zip(self._deques, self._past, strict=True)]
 
+    def set_lower_bounds(self, bounds_ns: Sequence[int]) -> None:
+        """Replace ``inter_message_lower_bounds_ns`` (e.g. once the frame interval is known)."""
+        bounds = [_non_negative_int(f"inter_message_lower_bounds_ns[{i}]", b)
+                  for i, b in enumerate(bounds_ns)]
+        if len(bounds) != self.n_inputs:
+            raise ValueError(f"inter_message_lower_bounds_ns has {len(bounds)} entries for "
+                             f"{self.n_inputs} inputs")
+        self.inter_message_lower_bounds_ns = bounds
+
     def reset(self) -> None:
         """Forget every waiting message and stamp history (e.g. after a clock jump back).
 
@@ -480,3 +498,240 @@ def _non_negative_int(name: str, value: int) -> int:
     if value < 0:
         raise ValueError(f"{name} must be >= 0 ns, got {value}")
     return value
+
+
+# --- cameras that fail: sets of the inputs that deliver ------------------------------------
+
+
+class _Absent:
+    """The placeholder type of an input missing from a set (one instance: ``ABSENT``)."""
+
+    def __repr__(self) -> str:
+        return "ABSENT"
+
+
+#: Stands in a ``SyncedSet.messages`` slot for an input that did not deliver.
+ABSENT = _Absent()
+#: Share of the frame interval assumed as every input's minimum gap between messages.
+LOWER_BOUND_SHARE = 0.5
+#: Frame-interval estimate: the median of this many recent gaps of the inputs' stamps.
+INTERVAL_GAPS = 16
+
+
+class CameraSynchronizer:
+    """Sets of ``inputs_per_camera`` inputs per camera, going on without a camera that fails.
+
+    Inputs are numbered camera-major (camera ``c``'s inputs are ``c * k .. c * k + k - 1``,
+    ``k = inputs_per_camera``; the node's are image, camera_info). ``policy`` is an
+    ``ExactTimeSynchronizer`` or ``ApproximateTimeSynchronizer`` factory
+    ``policy(n_inputs, callback)``; its sets reach ``callback`` with ``ABSENT`` in the slots
+    of absent inputs, so a camera is in a set when none of its slots is ``ABSENT``.
+
+    **Absent**: an input is *late* while the newest stamp of the live inputs is more than
+    half a frame interval ahead of its own newest. A late input becomes absent when it has
+    delivered nothing for ``timeout_frames`` frame intervals of wall time since it fell
+    behind (a camera that stopped: what a lock-step replay, whose stamps wait for the
+    tracker, shows) or its stamps lag by that much (a camera that lags or stopped while the
+    others stream), and when at least ``min_cameras`` cameras with every input live remain.
+    The timeout is in frames because what a tracker can afford to wait for is a number of
+    frame sets whatever the rate; ``min_timeout_s`` keeps it above delivery jitter of a fast
+    camera. The frame interval is the median gap of the inputs' recent stamps;
+    ``default_interval_s`` stands in until two stamps of one input are known.
+    An absent input is fed ``ABSENT`` at every stamp of the reference input (the first live
+    one); its first real message newer than its last placeholder is forwarded and makes it
+    live again; one with the stamp of its last placeholder (give or take half an interval)
+    is held back (counted in ``held_back``) but makes it live from its next message on, and
+    older ones are held back only.
+
+    Approximate sync needs lower bounds on the inputs' message gaps to publish a set
+    without waiting for the next frame (which a lock-step replay never sends before the
+    answer): they are set to ``LOWER_BOUND_SHARE`` of the frame interval.
+    """
+
+    def __init__(self, n_cameras: int, policy: Callable[[int, Callback], Any],
+                 callback: Callback, *, inputs_per_camera: int = 2, min_cameras: int = 2,
+                 timeout_frames: float = 3.0, min_timeout_s: float = 0.1,
+                 default_interval_s: float = 0.05) -> None:
+        self.n_cameras = _positive_int("n_cameras", n_cameras)
+        self.inputs_per_camera = _positive_int("inputs_per_camera", inputs_per_camera)
+        self.min_cameras = _positive_int("min_cameras", min_cameras)
+        if not timeout_frames > 0 or not min_timeout_s >= 0 or not default_interval_s > 0:
+            raise ValueError(f"timeout_frames ({timeout_frames}) and default_interval_s "
+                             f"({default_interval_s}) must be > 0, min_timeout_s "
+                             f"({min_timeout_s}) >= 0")
+        self.timeout_frames = float(timeout_frames)
+        self.min_timeout_s = float(min_timeout_s)
+        self.default_interval_s = float(default_interval_s)
+        n = self.n_inputs = self.n_cameras * self.inputs_per_camera
+        self._callback = callback
+        self._policy = policy(n, self._on_set)
+        self._gaps: deque[int] = deque(maxlen=INTERVAL_GAPS)
+        self._bound_ns: int | None = None
+        self.held_back = [0] * n
+        self.absent_sets = [0] * n
+        self._placeholders = [0] * n
+        self.reset()
+        self._update_bounds()
+
+    # --- state -----------------------------------------------------------------------
+
+    def reset(self) -> None:
+        """Forget stamps and absences (after a clock jump back); the policy is reset too."""
+        n = self.n_inputs
+        self._policy.reset()
+        self._newest: list[int | None] = [None] * n
+        self._behind_since: list[float | None] = [None] * n
+        self._absent = [False] * n
+        self._last_placeholder: list[int | None] = [None] * n
+        self._ref_stamps: deque[int] = deque(maxlen=getattr(self._policy, "queue_size", 10))
+        self._last_set_ns: int | None = None
+
+    @property
+    def statistics(self) -> SyncStatistics:
+        """The policy's counters with ``received`` counting real messages only.
+
+        Per input: ``received + absent_sets = complete_sets + dropped + pending``.
+        """
+        stats = self._policy.statistics
+        stats.received = [r - p for r, p in zip(stats.received, self._placeholders,
+                                                strict=True)]
+        return stats
+
+    def key_values(self, input_names: Sequence[str]) -> list[tuple[str, str]]:
+        """The policy's key/values plus ``absent_sets.<input>`` and ``held_back.<input>``."""
+        out = self.statistics.key_values(input_names)
+        out += [(f"absent_sets.{name}", str(v))
+                for name, v in zip(input_names, self.absent_sets, strict=True)]
+        out += [(f"held_back.{name}", str(v))
+                for name, v in zip(input_names, self.held_back, strict=True)]
+        return out
+
+    def pending(self) -> list[int]:
+        """Messages (and placeholders) waiting per input in the policy."""
+        return self._policy.pending()
+
+    @property
+    def interval_ns(self) -> int:
+        """The frame interval [ns]: median recent stamp gap, or ``default_interval_s``."""
+        if not self._gaps:
+            return int(self.default_interval_s * 1e9)
+        return int(sorted(self._gaps)[len(self._gaps) // 2])
+
+    @property
+    def timeout_s(self) -> float:
+        """How long a late input is waited for [s] before it is declared absent."""
+        return max(self.timeout_frames * self.interval_ns * 1e-9, self.min_timeout_s)
+
+    def absent_inputs(self) -> list[int]:
+        """Indices of the inputs declared absent now."""
+        return [i for i, a in enumerate(self._absent) if a]
+
+    def absent_cameras(self) -> list[int]:
+        """Cameras with at least one absent input."""
+        k = self.inputs_per_camera
+        return sorted({i // k for i in self.absent_inputs()})
+
+    # --- input -------------------------------------------------------------------------
+
+    def add(self, index: int, stamp_ns: int, msg: Any, now_s: float) -> None:
+        """Offer ``msg`` of input ``index`` stamped ``stamp_ns`` [ns], arrived at ``now_s``.
+
+        ``now_s`` is a monotonic time in seconds (the node's steady clock).
+        """
+        index = operator.index(index)
+        stamp_ns = operator.index(stamp_ns)
+        if not 0 <= index < self.n_inputs:
+            raise ValueError(f"add: input index {index} out of range for "
+                             f"{self.n_inputs} inputs")
+        if self._absent[index]:
+            last = self._last_placeholder[index]
+            if last is not None and stamp_ns <= last:
+                if stamp_ns >= last - self.interval_ns // 2:
+                    # Back in step (the stand-in of its stamp was already fed): live again
+                    # from its next message on.
+                    self._absent[index] = False
+                    self._newest[index] = max(stamp_ns, self._newest[index] or stamp_ns)
+                    self._behind_since[index] = None
+                self.held_back[index] += 1
+                return
+            self._absent[index] = False  # back: this message is newer than its stand-ins
+        newest = self._newest[index]
+        if newest is not None and stamp_ns > newest:
+            self._gaps.append(stamp_ns - newest)
+            self._update_bounds()
+        if newest is None or stamp_ns > newest:
+            self._newest[index] = stamp_ns
+        self._behind_since[index] = None
+        is_reference = index == self._reference()
+        self._policy.add(index, stamp_ns, msg)
+        if is_reference and (not self._ref_stamps or stamp_ns > self._ref_stamps[-1]):
+            self._ref_stamps.append(stamp_ns)
+            self._fill_absent([stamp_ns])
+        self.poll(now_s)
+
+    def poll(self, now_s: float) -> None:
+        """Declare the inputs absent that waited too long (call it from a steady timer too)."""
+        live = [i for i in range(self.n_inputs) if not self._absent[i]]
+        stamps = [self._newest[i] for i in live if self._newest[i] is not None]
+        if not stamps:
+            return
+        lead = max(stamps)
+        tolerance = self.interval_ns // 2
+        timeout_ns = int(self.timeout_frames * self.interval_ns)
+        for i in live:
+            newest = self._newest[i]
+            if newest is not None and lead - newest <= tolerance:
+                self._behind_since[i] = None
+                continue
+            if self._behind_since[i] is None:
+                self._behind_since[i] = now_s
+            lag_ns = None if newest is None else lead - newest
+            waited = now_s - self._behind_since[i]
+            if waited >= self.timeout_s or (lag_ns is not None and lag_ns > timeout_ns):
+                self._declare_absent(i)
+
+    # --- internals ---------------------------------------------------------------------
+
+    def _reference(self) -> int:
+        """The first live input: its stamps are the sets' stamps while others are absent."""
+        return next((i for i in range(self.n_inputs) if not self._absent[i]), 0)
+
+    def _complete_cameras(self, without: int) -> int:
+        k = self.inputs_per_camera
+        return sum(all(not self._absent[j] for j in range(c * k, c * k + k))
+                   for c in range(self.n_cameras) if c != without // k)
+
+    def _declare_absent(self, index: int) -> None:
+        if self._complete_cameras(index) < self.min_cameras:
+            return
+        self._absent[index] = True
+        self._behind_since[index] = None
+        # Stand in for the stamps the reference delivered since its last set.
+        floor = max(s for s in (self._last_set_ns, self._newest[index], -1) if s is not None)
+        self._fill_absent([s for s in self._ref_stamps if s > floor])
+
+    def _fill_absent(self, stamps: Sequence[int]) -> None:
+        for stamp in stamps:
+            for i in self.absent_inputs():
+                last = self._last_placeholder[i]
+                if last is not None and stamp <= last:
+                    continue
+                self._last_placeholder[i] = stamp
+                self._placeholders[i] += 1
+                self._policy.add(i, stamp, ABSENT)
+
+    def _update_bounds(self) -> None:
+        """Approximate policy: lower bounds from the frame interval, once it is known."""
+        if not hasattr(self._policy, "set_lower_bounds"):
+            return
+        bound = int(LOWER_BOUND_SHARE * self.interval_ns)
+        if self._bound_ns is None or abs(bound - self._bound_ns) > self._bound_ns // 4:
+            self._bound_ns = bound
+            self._policy.set_lower_bounds([bound] * self.n_inputs)
+
+    def _on_set(self, synced: SyncedSet) -> None:
+        self._last_set_ns = synced.stamp_ns
+        for i, m in enumerate(synced.messages):
+            if m is ABSENT:
+                self.absent_sets[i] += 1
+        self._callback(synced)
