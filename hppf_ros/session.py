@@ -34,6 +34,12 @@ the demo and the tests, through :func:`hppf_ros.pipeline.run`):
 ``reacquiring``
     like ``waiting``, after a loss or a restart: the same shape and background models,
     a new body id.
+``searching``
+    detection (below) found nobody in the last frame set: no estimate, no body
+    published; every frame set tries again (``detection.none`` counts them) unless the
+    session keeps up with a live feed (``keep_up``): then a frame set stamped within the
+    last attempt's duration of that attempt's stamp is skipped (``detection.busy``), so
+    the searching node never falls behind.
 
 A frame set whose stamp lies before the last one is a new sequence (a looping replay, a
 restarted bag): one clean re-initialisation (``restarts`` counts it), never a string of
@@ -41,8 +47,12 @@ track losses from stepping a filter across a jump in time.
 
 Initial poses (``init_source``): ``ground_truth`` uses only the frame set's own ground
 truth (a bag's ``/ground_truth/joints``, or the node's topic matched by stamp);
-``pose`` only the pose given with :meth:`TrackSession.set_initial_pose`; ``auto`` the
-ground truth when the frame set has it, else the given pose.
+``pose`` only the pose given with :meth:`TrackSession.set_initial_pose`; ``detect``
+only :mod:`hppf_ros.detect` (the person found in the images, with a body shape from the
+detected stature; for evaluating detection on sequences that have ground truth);
+``auto`` the ground truth when the frame set has it, else the given pose, else
+detection. A detected body starts with the detection's shape (a new body id may be a new
+person); a ground-truth or given pose with the shape of the first initialisation.
 """
 
 from __future__ import annotations
@@ -57,13 +67,14 @@ from typing import Any
 import numpy as np
 
 from hppf_ros.config import TrackerConfig
+from hppf_ros.detect import Detection, Detector, DetectSettings
 from hppf_ros.errors import HppfError
 from hppf_ros.estimate import Estimate
 from hppf_ros.frame import FrameSet
 from hppf_ros.tracker import Tracker
 
-STATES = ("waiting", "tracking", "lost", "reacquiring")
-INIT_SOURCES = ("auto", "ground_truth", "pose")
+STATES = ("waiting", "searching", "tracking", "lost", "reacquiring")
+INIT_SOURCES = ("auto", "ground_truth", "pose", "detect")
 _BODY_ID = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 
 
@@ -99,6 +110,9 @@ class SessionCounters:
     track_losses: int = 0
     restarts: int = 0
     skipped: Counter[str] = dataclasses.field(default_factory=Counter)
+    #: detection attempts, and the wall time (s) of the last one
+    detections: int = 0
+    detection_seconds: float = 0.0
 
 
 @dataclasses.dataclass
@@ -131,13 +145,16 @@ class TrackSession:
     ``config``/``apm`` build the :class:`Tracker`. ``body_id`` fixes the first body's id
     (later bodies get fresh ones); ``new_id`` makes ids (injectable for reproducible
     output). ``reacquire``: re-initialise after a loss (the node) or keep stepping
-    (evaluations).
+    (evaluations). ``keep_up``: skip detection attempts the last one's duration has not
+    left time for (a live feed; offline runs try every frame set, reproducibly).
+    ``detect_settings``: how hard detection looks.
     """
 
     def __init__(self, config: TrackerConfig | None = None, *, apm: Any = None,
                  init_source: str = "auto", reacquire: bool = True,
                  body_id: str | None = None,
-                 new_id: Callable[[], str] = new_body_id) -> None:
+                 new_id: Callable[[], str] = new_body_id, keep_up: bool = False,
+                 detect_settings: DetectSettings | None = None) -> None:
         if init_source not in INIT_SOURCES:
             raise SessionError(f"init source: expected one of {INIT_SOURCES}, "
                                f"got {init_source!r}")
@@ -154,6 +171,12 @@ class TrackSession:
         self._new_body = True
         self._was_lost = False
         self.background_frames: dict[str, int] = {}
+        self.keep_up = keep_up
+        self.detect_settings = detect_settings
+        self._detector: Detector | None = None
+        self._last_attempt: tuple[int, float] | None = None   # (stamp ns, seconds)
+        #: the last detection attempt's outcome (candidates, time), for diagnostics
+        self.last_detection: Detection | None = None
 
     @property
     def config(self) -> TrackerConfig:
@@ -187,7 +210,7 @@ class TrackSession:
     @property
     def needs_pose(self) -> bool:
         """Whether the next frame set (re)initialises."""
-        return self.state in ("waiting", "reacquiring", "lost")
+        return self.state in ("waiting", "searching", "reacquiring", "lost")
 
     def count_skip(self, kind: str) -> int:
         """Count a frame set skipped before it reached the session; the new count."""
@@ -197,11 +220,46 @@ class TrackSession:
     # -- the state machine ----------------------------------------------------------------
 
     def _pose_for(self, frame_set: FrameSet) -> tuple[np.ndarray, str] | None:
-        if self.init_source != "pose" and frame_set.ground_truth is not None:
+        if self.init_source in ("auto", "ground_truth") and frame_set.ground_truth is not None:
             return frame_set.ground_truth, "ground truth"
-        if self.init_source != "ground_truth" and self._initial_pose is not None:
+        if self.init_source in ("auto", "pose") and self._initial_pose is not None:
             return self._initial_pose
         return None
+
+    def _detector_for(self, frame_set: FrameSet) -> Detector:
+        cameras = tuple(v.camera for v in frame_set.views)
+        if self._detector is None or self._detector.cameras != cameras:
+            self._detector = Detector(cameras, self.tracker.apm, self.config,
+                                      self.detect_settings)
+        return self._detector
+
+    def _busy(self, stamp: int) -> bool:
+        """Whether a live session is still "inside" its last detection attempt."""
+        if not self.keep_up or self._last_attempt is None:
+            return False
+        when, seconds = self._last_attempt
+        return when <= stamp < when + int(seconds * 1e9)
+
+    def _detect(self, frame_set: FrameSet) -> Step | None:
+        """Initialise on the best detected person, or the skipped step saying why not."""
+        stamp = int(frame_set.stamp_ns)
+        if self._busy(stamp):
+            self.count_skip("detection.busy")
+            return Step(frame_set, "skipped", body_id=self.body_id, reason="detection.busy")
+        observations = self.tracker.observe(frame_set)
+        detection = self._detector_for(frame_set).detect(observations)
+        self.last_detection = detection
+        self.counters.detections += 1
+        self.counters.detection_seconds = detection.seconds
+        self._last_attempt = (stamp, detection.seconds)
+        if not detection.candidates:
+            self.state = "searching"
+            self.count_skip("detection.none")
+            return Step(frame_set, "skipped", body_id=self.body_id, reason="detection.none")
+        best = detection.candidates[0]
+        estimate = self.tracker.initialise(frame_set, best.params, shape=best.shape,
+                                           observations=observations)
+        return self._finish(frame_set, estimate, "initialised", "detection")
 
     def _retire_body(self) -> None:
         self.body_id = self._new_id()
@@ -212,13 +270,16 @@ class TrackSession:
         stamp = int(frame_set.stamp_ns)
         if self._last_stamp is not None and stamp < self._last_stamp:
             self.counters.restarts += 1
-            if self.state != "waiting":
+            if self.state not in ("waiting", "searching"):
                 self._retire_body()
                 self.state = "reacquiring"
         if self.state == "lost" and self.reacquire:
             self.state = "reacquiring"
-        if self.state in ("waiting", "reacquiring"):
+        if self.state in ("waiting", "searching", "reacquiring"):
             found = self._pose_for(frame_set)
+            if found is None and self.init_source in ("auto", "detect"):
+                self._last_stamp = stamp
+                return self._detect(frame_set)
             if found is None:
                 self.count_skip("initial_pose.missing")
                 return Step(frame_set, "skipped", body_id=self.body_id,
@@ -228,12 +289,18 @@ class TrackSession:
                 estimate = self.tracker.initialise(frame_set, pose)
             else:
                 estimate = self.tracker.reinitialise(frame_set, pose)
-            self.counters.initialisations += 1
             event = "initialised"
         else:
             estimate = self.tracker.step(frame_set)
             source, event = "", "tracked"
         self._last_stamp = stamp
+        return self._finish(frame_set, estimate, event, source)
+
+    def _finish(self, frame_set: FrameSet, estimate: Estimate, event: str,
+                source: str) -> Step:
+        """Count, record and move the state machine on after an estimate."""
+        if event == "initialised":
+            self.counters.initialisations += 1
         self.counters.processed += 1
         self.last_estimate = estimate
         step = Step(frame_set, event, estimate, self.body_id, self._new_body, source)

@@ -19,9 +19,13 @@ Example::
     hppf track data/s2_combo.bag --particles 200 --algorithm hppf --out result.bag \\
         --json summary.json
 
-Frame sets are read from the bag (``hppf_ros.data.bag``). The tracker starts at the first
-frame set's ground truth (``/ground_truth/joints``) unless ``--init`` names a ``.npy`` or
-``.json`` file with 15 joints ``(15, 3)`` in metres or 24 parameters.
+Frame sets are read from the bag (``hppf_ros.data.bag``). ``--init`` says where the
+tracker starts: ``ground_truth`` (the frame set's ``/ground_truth/joints``), ``auto`` (the
+ground truth when a frame set has it, else the person detected in the images by
+``hppf_ros.detect``: frame sets where nobody is found are skipped and counted as
+``detection.none``), or a ``.npy`` or ``.json`` file with 15 joints ``(15, 3)`` in metres
+or 24 parameters. Default: ``ground_truth`` if the bag has ``/ground_truth/joints``, else
+``auto``.
 
 Background models (``resolve_backgrounds``, per camera, first found wins): the frames the
 bag carries on ``/<cam>/background`` (``hppf humaneva2bag`` writes them), so the offline
@@ -88,8 +92,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--apm", type=Path, default=None,
                    help="action primitive model .npz (default: the shipped one)")
     p.add_argument("--no-apm", action="store_true", help="plain Gaussian diffusion")
-    p.add_argument("--init", type=Path, default=None,
-                   help=".npy/.json initial pose: 15 joints (m) or 24 parameters")
+    p.add_argument("--init", default=None,
+                   help="auto | ground_truth | a .npy/.json initial pose: 15 joints (m) or 24 "
+                        "parameters (default: ground_truth if the bag has it, else auto)")
     p.add_argument("--seed", type=int, default=None, help="random seed (default 0)")
     p.add_argument("--frames", type=int, default=None, help="track only the first N frame sets")
     p.add_argument("--background", type=Path, default=None,
@@ -284,7 +289,7 @@ def run(args: argparse.Namespace) -> int:
     from hppf_ros import pipeline
     from hppf_ros.data.bag.progress import Progress
     from hppf_ros.data.bag.reader import BagReader
-    from hppf_ros.data.bag.topics import WORLD_FRAME, image_topic
+    from hppf_ros.data.bag.topics import GROUND_TRUTH_JOINTS, WORLD_FRAME, image_topic
     from hppf_ros.data.bag.writer import AtomicBagWriter
     from hppf_ros.data.outputs import atomic_write_json, check_output
     from hppf_ros.limits import check_frames
@@ -298,7 +303,9 @@ def run(args: argparse.Namespace) -> int:
         check_output(args.out, inputs=[args.bag], force=args.force, what="--out")
     if args.json is not None:
         check_output(args.json, inputs=[args.bag], force=args.force, what="--json")
-    init = load_pose(args.init) if args.init is not None else None
+    init_sources = ("auto", "ground_truth")
+    init = (load_pose(Path(args.init)) if args.init is not None
+            and args.init not in init_sources else None)
     with BagReader(args.bag) as bag:
         cameras = (args.cameras.split(",") if args.cameras else bag.camera_names)
         missing = [c for c in cameras if c not in bag.camera_names]
@@ -307,8 +314,14 @@ def run(args: argparse.Namespace) -> int:
                                     f"(has {bag.camera_names})")
         # Offline the filter keeps stepping after a loss: a restart at the ground truth
         # would hide the failure the summary is there to show.
-        session = TrackSession(cfg, init_source="auto" if init is None else "pose",
-                               reacquire=False, body_id=args.body_id)
+        if init is not None:
+            init_source = "pose"
+        elif args.init is not None:
+            init_source = args.init
+        else:
+            init_source = "ground_truth" if GROUND_TRUTH_JOINTS in bag.topics else "auto"
+        session = TrackSession(cfg, init_source=init_source, reacquire=False,
+                               body_id=args.body_id)
         if init is not None:
             session.set_initial_pose(init, str(args.init))
         backgrounds, sources = (({}, {}) if args.adaptive_background
@@ -324,11 +337,15 @@ def run(args: argparse.Namespace) -> int:
             out = ResultBag(writer, args.body_id, world) if writer else None
 
             def on_step(step: Any) -> None:
+                if step.estimate is None and step.reason.startswith("detection."):
+                    if bar is not None:   # searching: nobody found here (counted)
+                        bar.update(1, note="searching")
+                    return
                 if step.estimate is None:
                     raise TrackCommandError(
                         f"{args.bag}: frame set {step.frame_set.stamp_ns} (frame "
                         f"{step.frame_set.frame}) has no ground truth to initialise from; "
-                        f"pass --init POSE")
+                        f"pass --init auto or --init POSE")
                 if out is not None:
                     out.write(step.estimate)
                 if bar is not None:
