@@ -264,3 +264,57 @@ def test_the_urdf_draws_random_poses_within_range(fits):
     print(f"\nURDF vs model joints on {len(params)} random poses: mean {err.mean():.2f} mm, "
           f"per joint {dict(zip(JOINT_NAMES, np.round(err.mean(0), 1), strict=True))}")
     assert err.mean() <= 20.0
+
+
+def test_the_only_leg_error_is_the_hip_line_a_sideways_lean_turns(fits):
+    # the URDF hips sit on the root's y axis, ours on the yaw frame's: the whole leg is
+    # drawn displaced by the hips' displacement, nothing more
+    rng = np.random.default_rng(5)
+    params = rng.uniform(LOW, HIGH, (500, N_PARAMS))
+    shape = fits[8].shape
+    err = errors_mm(params, shape)
+    _, q = rep155.body_root_transform(params)
+    root_y = _quat_to_matrix(q)[:, :, 1]
+    yaw = params[:, PARAM_INDEX["body_yaw"]]
+    body_y = np.stack([-np.sin(yaw), np.cos(yaw), 0 * yaw], -1)
+    predicted = 1000 * shape.hip_half_width * np.linalg.norm(root_y - body_y, axis=-1)
+    for name in ("left_hip", "left_knee", "left_ankle", "right_hip", "right_ankle"):
+        np.testing.assert_allclose(err[:, JOINT_NAMES.index(name)], predicted, atol=1e-5)
+    assert predicted.max() > 50                     # the random leans are large
+
+
+def test_gimbal_locked_limbs_are_still_drawn_exactly():
+    shape = BodyShape.default()
+    params = np.zeros((4, N_PARAMS))
+    params[:, PARAM_INDEX["root_z"]] = 1.0
+    # straight-hanging arms with a twist and a bent elbow: Z-X-Z at lock
+    params[:, PARAM_INDEX["left_shoulder_twist"]] = [0.0, 0.7, -1.2, 1.5]
+    params[:, PARAM_INDEX["right_shoulder_twist"]] = [0.3, -0.7, 1.2, 0.0]
+    params[:, [PARAM_INDEX["left_elbow_flexion"], PARAM_INDEX["right_elbow_flexion"]]] = 1.0
+    # a thigh abducted 90 degrees, twisted, knee bent: Z-X-Y at lock
+    params[:, PARAM_INDEX["left_hip_abduction"]] = np.pi / 2
+    params[:, PARAM_INDEX["left_hip_twist"]] = [0.0, 0.5, -0.5, 1.0]
+    params[:, PARAM_INDEX["left_hip_flexion"]] = [0.0, 0.0, 0.4, 0.0]
+    params[:, PARAM_INDEX["left_knee_flexion"]] = 1.2
+    values = rep155.joint_state_values(params)
+    assert np.all(np.isfinite(values))
+    assert errors_mm(params, shape).max() < 1e-5
+    names = list(rep155.JOINT_BASE_NAMES)
+    # at the lock the elevation plane is 0 and the twist takes the whole rotation (our
+    # internal rotation is about -z on the left, the URDF's r_shoulder about +z)
+    np.testing.assert_allclose(values[:, names.index("l_y_shoulder")], 0.0, atol=1e-12)
+    np.testing.assert_allclose(values[:, names.index("l_r_shoulder")], [0.0, -0.7, 1.2, -1.5],
+                               atol=1e-12)
+
+
+def test_values_of_the_fitted_clips_mostly_lie_inside_the_urdf_limits(fits):
+    values = rep155.joint_state_values(np.concatenate([f.params for f in fits]))
+    low = np.array([rep155.JOINT_LIMITS[n][0] for n in rep155.JOINT_BASE_NAMES])
+    high = np.array([rep155.JOINT_LIMITS[n][1] for n in rep155.JOINT_BASE_NAMES])
+    inside = ((values >= low - 1e-9) & (values <= high + 1e-9)).mean(0)
+    print("\nfraction inside human_description's limits:",
+          dict(zip(rep155.JOINT_BASE_NAMES, np.round(inside, 3), strict=True)))
+    # the elbows and knees always are (the model's small hyperextension aside)
+    for name in ("l_elbow", "r_elbow", "l_knee", "r_knee"):
+        assert inside[rep155.JOINT_BASE_NAMES.index(name)] > 0.9, name
+    assert inside.mean() > 0.8
