@@ -60,8 +60,9 @@ from hppf_ros.detect.detector import foreground_support
 from hppf_ros.errors import HppfError
 from hppf_ros.estimate import Estimate
 from hppf_ros.filters import make_filter
-from hppf_ros.filters.base import ALL_PARTS, FILTER_STAGES, ParticleFilter
-from hppf_ros.filters.refine import Refined
+from hppf_ros.filters.base import ParticleFilter
+from hppf_ros.filters.counting import CountingLikelihood
+from hppf_ros.filters.protocols import ALL_PARTS, FILTER_STAGES, Evaluations, Refined
 from hppf_ros.frame import FrameSet
 from hppf_ros.joints import N_JOINTS
 from hppf_ros.likelihood import BodyLikelihood
@@ -74,6 +75,10 @@ from hppf_ros.observe import Observation, Observer, observe_frame_set
 
 #: Previous estimates kept for the motion model (more than any useful AP length D).
 HISTORY_LENGTH = 32
+
+#: Fewest cameras a frame set needs to be tracked (of more initial cameras): one view
+#: leaves the depth along its rays unobserved.
+MIN_VIEWS = 2
 
 
 class TrackerError(HppfError, RuntimeError):
@@ -197,13 +202,28 @@ class Tracker:
     # -- tracking ----------------------------------------------------------------------
 
     def _check_views(self, frame_set: FrameSet) -> None:
-        if frame_set.camera_names != self.camera_names:
-            raise TrackerError(f"frame set {frame_set.stamp_ns}: cameras "
-                               f"{frame_set.camera_names}, the tracker was initialised with "
-                               f"{self.camera_names}")
+        """A frame set may lack cameras that stopped or lag, down to ``MIN_VIEWS``.
+
+        The cameras it has must be ones the tracker was initialised with, in that order:
+        the likelihood then weighs those only (``BodyLikelihood.set_observations``).
+        """
+        names = frame_set.camera_names
+        order = {n: i for i, n in enumerate(self.camera_names)}
+        positions = [order.get(n, -1) for n in names]
+        if -1 in positions or positions != sorted(set(positions)):
+            raise TrackerError(f"frame set {frame_set.stamp_ns}: cameras {names}, the tracker "
+                               f"was initialised with {self.camera_names} (a subset of them, "
+                               f"in that order, is accepted)")
+        if len(names) < min(MIN_VIEWS, len(self.camera_names)):
+            raise TrackerError(f"frame set {frame_set.stamp_ns}: cameras {names}, at least "
+                               f"{MIN_VIEWS} of {self.camera_names} are needed to track")
 
     def step(self, frame_set: FrameSet) -> Estimate:
-        """Observe ``frame_set``, run the filter, return the estimate."""
+        """Observe ``frame_set``, run the filter, return the estimate.
+
+        ``frame_set`` may lack some of the initial cameras (see :meth:`_check_views`): the
+        filter then weighs the cameras it has, and takes the others back when they return.
+        """
         if self.filter is None:
             raise TrackerError("step() before initialise()")
         self._check_views(frame_set)
@@ -230,13 +250,15 @@ class Tracker:
         if known is not None and known.log_parts is not None:
             log_parts, log_glob = np.asarray(known.log_parts, float), float(known.log_global)
         else:
-            log_parts = np.asarray(self.likelihood.log_parts(single, ALL_PARTS), dtype=float)[0]
-            log_glob = float(np.asarray(self.likelihood.log_global(single), dtype=float)[0])
-            evaluations = {"part": evaluations["part"] + len(ALL_PARTS),
-                           "body": evaluations["body"] + 1}
+            counted = CountingLikelihood(self.likelihood)
+            log_parts = np.asarray(counted.log_parts(single, ALL_PARTS), dtype=float)[0]
+            log_glob = float(np.asarray(counted.log_global(single), dtype=float)[0])
+            evaluations = (Evaluations(**evaluations) + counted.evaluations).as_dict()
         parts = np.exp(log_parts)
         joints = joint_positions(single, self.shape)[0]
-        confidence = (float(np.exp(log_glob / len(self.camera_names)))
+        # Per camera (G is a product over the cameras weighed), so a frame set without a
+        # camera is as confident as the cameras it has.
+        confidence = (float(np.exp(log_glob / len(frame_set.views)))
                       * self.foreground_support(joints, frame_set))
         if confidence < self.config.filter.lost_confidence:
             self.low_confidence_frames += 1

@@ -18,7 +18,6 @@ import numpy as np
 import pytest
 
 from hppf_ros.cli import main
-from hppf_ros.commands.fit import fit_clip
 from hppf_ros.data.clips import load_clip, shipped_clips
 from hppf_ros.model.fit import (
     FitError,
@@ -31,6 +30,7 @@ from hppf_ros.model.fit import (
 from hppf_ros.model.kinematics import forward_kinematics
 from hppf_ros.model.params import HIGH, LOW, PARAM_INDEX, fraction_inside
 from hppf_ros.model.shape import BodyShape
+from hppf_ros.motion.training import fit_clip
 
 WALKS = [p.stem for p in shipped_clips("walk")]
 

@@ -27,17 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from hppf_ros.model.fit import FittedSequence
-
-
-def fit_clip(clip: str | Path, rate_hz: float | None = 20.0) -> FittedSequence:
-    """Fit a clip (shipped name or npz path) at ``rate_hz`` (None: every sample)."""
-    from hppf_ros.data.clips import load_clip
-    from hppf_ros.model.fit import fit_sequence
-
-    c = load_clip(clip)
-    joints = c.joints15
-    idx = None if rate_hz is None else c.resampled_indices(rate_hz)
-    return fit_sequence(joints, c.fps, sample_indices=idx, name=c.name)
+from hppf_ros.motion.training import fit_clip
 
 
 def error_table(fitted: FittedSequence) -> str:
