@@ -15,9 +15,15 @@
 """BagReader on real bags (MCAP and sqlite3) written by the package's own writer."""
 
 import json
+import logging
+import shutil
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
+from mcap.records import Chunk, Message
+from mcap.stream_reader import StreamReader, breakup_chunk
+from rosbags.rosbag2 import Reader
 
 from hppf_ros.camera import Camera
 from hppf_ros.data.bag import topics as tp
@@ -37,11 +43,11 @@ from hppf_ros.joints import JOINT_NAMES
 W, H = 24, 16
 
 
-def _cameras() -> list[Camera]:
+def _cameras(width: int = W, height: int = H) -> list[Camera]:
     cams = []
     for i, az in enumerate((0.3, 2.0)):
         centre = [4.0 * np.cos(az), 4.0 * np.sin(az), 1.5]
-        cams.append(Camera.look_at(f"C{i + 1}", centre, [0.0, 0.0, 1.0], W, H,
+        cams.append(Camera.look_at(f"C{i + 1}", centre, [0.0, 0.0, 1.0], width, height,
                                    fx=20.0 + i, fy=19.5, cx=11.5, cy=7.5 - i, skew=0.0,
                                    dist=np.array([-0.1 * i, 0.01, 0.0, 0.001, 0.0])))
     return cams
@@ -50,7 +56,8 @@ def _cameras() -> list[Camera]:
 def _frame_sets(cams, frames, rng, gt_every=2):
     out = []
     for f in frames:
-        views = [CameraView(c.name, c, rng.integers(0, 256, (H, W, 3), dtype=np.uint8))
+        views = [CameraView(c.name, c, rng.integers(0, 256, (c.height, c.width, 3),
+                                                    dtype=np.uint8))
                  for c in cams]
         gt = rng.normal(size=(15, 3)) if f % gt_every == 1 else None
         out.append(FrameSet(stamp_ns=0, views=views, frame=f, ground_truth=gt))
@@ -197,3 +204,98 @@ def test_wrong_joint_order_and_bad_path(tmp_path):
         joints[::-1], 5, "world"))], custom={"joint_order": json.dumps(order)})
     with BagReader(bag2) as r:
         np.testing.assert_array_equal(r.ground_truth()[5], joints)
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_raw_messages_are_the_recorded_bytes_from_a_start_time_with_the_recorded_qos(
+        tmp_path, storage):
+    cams = _cameras()
+    sets = _frame_sets(cams, [1, 4, 7, 10], np.random.default_rng(1))
+    bag = tmp_path / "bag"
+    with AtomicBagWriter(bag, storage=storage) as w:
+        write_frame_sets(w, cams, sets, ground_truth=True, tf_stamp_ns=tp.frame_stamp_ns(1))
+    topics = [tp.image_topic("C1"), tp.camera_info_topic("C2"), tp.GROUND_TRUTH_JOINTS]
+    with Reader(bag) as ref:  # rosbags itself, as the reference
+        conns = [c for c in ref.connections if c.topic in topics]
+        want = [(c.topic, t, bytes(raw)) for c, t, raw in ref.messages(connections=conns)]
+        recorded_qos = {c.topic: c.ext.offered_qos_profiles for c in ref.connections}
+    from_7 = tp.frame_stamp_ns(7)
+    with BagReader(bag) as r:
+        got = [(topic, t, bytes(raw)) for topic, t, raw in r.raw_messages(topics)]
+        later = [(topic, t) for topic, t, _ in r.raw_messages(topics, start_ns=from_7)]
+        decoded = [(topic, t) for topic, t, _ in r.messages(topics, start_ns=from_7)]
+        offered = {topic: r.offered_qos(topic) for topic in r.topics}
+        assert r.offered_qos("/not/recorded") == []
+    assert len(got) == 4 + 4 + 2 and got == want
+    assert later == decoded == [(topic, t) for topic, t, _ in want if t >= from_7]
+    assert len(later) == 2 + 2 + 1
+    assert offered == recorded_qos and all(offered.values())
+    latched = offered[tp.TF_STATIC][0]
+    assert (latched.durability.name, latched.reliability.name) == ("TRANSIENT_LOCAL",
+                                                                  "RELIABLE")
+
+
+def _chunk_contents(mcap_path):
+    """``[(start ns, end ns, [(topic, log time ns), ...])]`` of every chunk, by the mcap
+    library (its own parse of the chunk records), in file order."""
+    with mcap_path.open("rb") as f:
+        channels = make_reader(f).get_summary().channels
+    out = []
+    for rec in StreamReader(str(mcap_path), emit_chunks=True).records:
+        if isinstance(rec, Chunk):
+            out.append((rec.message_start_time, rec.message_end_time,
+                        [(channels[m.channel_id].topic, m.log_time)
+                         for m in breakup_chunk(rec, validate_crc=True)
+                         if isinstance(m, Message)]))
+    return out
+
+
+def test_damaged_chunk_is_skipped_once_and_what_it_held_is_counted(tmp_path, caplog):
+    cams = _cameras(200, 150)  # 90 kB images: 30 frame sets fill several 1 MB chunks
+    bag = tmp_path / "bag"
+    with AtomicBagWriter(bag) as w:
+        write_frame_sets(w, cams, _frame_sets(cams, range(1, 31), np.random.default_rng(4)),
+                         ground_truth=True, tf_stamp_ns=tp.frame_stamp_ns(1))
+    chunks = _chunk_contents(bag / "bag.mcap")
+    assert len(chunks) >= 4
+    with BagReader(bag) as r:
+        clean = [(topic, t) for topic, t, _ in r.raw_messages(list(r.topics))]
+        start = r.start_time_ns
+    damaged = tmp_path / "damaged"
+    shutil.copytree(bag, damaged)
+    with (damaged / "bag.mcap").open("r+b") as f, (bag / "bag.mcap").open("rb") as g:
+        offsets = [c.chunk_start_offset for c in make_reader(g).get_summary().chunk_indexes]
+        middle = sorted(offsets)[len(offsets) // 2]
+        f.seek(middle + 5000)
+        f.write(np.random.default_rng(5).integers(0, 256, 2000, dtype=np.uint8).tobytes())
+    lo, hi, held = chunks[len(chunks) // 2]
+    held_topics = sorted({topic for topic, _ in held})
+    image = tp.image_topic("C1")
+    assert image in held_topics and tp.TF_STATIC not in held_topics
+    caplog.set_level(logging.WARNING, logger="hppf_ros.data.bag.reader")
+    with BagReader(damaged) as r:
+        got = [(topic, t) for topic, t, _ in r.raw_messages(list(r.topics))]
+        again = [(topic, t) for topic, t, _ in r.raw_messages([image])]
+        (region,) = r.damage.regions
+        counts = (r.lost_messages(r.topics), r.lost_messages([image]),
+                  r.lost_messages(r.topics, start_ns=hi + 1),
+                  r.lost_messages([tp.TF_STATIC]))
+        hits = (r.damaged_at([lo], [image]), r.damaged_at([start, hi], [image]),
+                r.damaged_at([lo - 1, hi + 1], [image]), r.damaged_at([lo], ["/elsewhere"]))
+        told = r.describe(region)
+    survivors = list(clean)
+    for m in held:
+        survivors.remove(m)
+    assert got == survivors and again == [m for m in survivors if m[0] == image]
+    assert (region.topics, region.start_ns, region.end_ns) == (tuple(held_topics), lo, hi)
+    assert counts == (len(held), sum(1 for m in held if m[0] == image), 0, 0)
+    assert hits == (True, True, False, False)
+    assert told == (f"topics {', '.join(held_topics)}, {(lo - start) * 1e-9:.3f}-"
+                    f"{(hi - start) * 1e-9:.3f} s from the bag start")
+    lines = [r.getMessage() for r in caplog.records]
+    assert lines == [f"{damaged / 'bag.mcap'}: damaged region skipped ({region.reason}): "
+                     f"{told}"]  # one line for three reads of the region
+    with BagReader(damaged) as r:  # a read that starts after the damage never meets it
+        after = [(topic, t) for topic, t, _ in r.raw_messages(list(r.topics), start_ns=hi + 1)]
+        assert r.damage.regions == []
+    assert after == [m for m in clean if m[1] > hi]

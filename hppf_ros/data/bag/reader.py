@@ -42,7 +42,7 @@ import json
 import logging
 import os
 import sqlite3
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path, PurePath
@@ -52,6 +52,7 @@ import numpy as np
 import yaml
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
+from rosbags.rosbag2.metadata import parse_qos
 
 from hppf_ros.data.bag import topics as tp
 from hppf_ros.data.bag.codec import deserialize
@@ -75,7 +76,7 @@ from hppf_ros.frame import CameraView, FrameSet
 from hppf_ros.joints import JOINT_NAMES
 
 if TYPE_CHECKING:
-    from rosbags.interfaces import Connection
+    from rosbags.interfaces import Connection, Qos
 
     from hppf_ros.camera import Camera
 
@@ -273,24 +274,113 @@ class BagReader:
         """Parent frame of the camera transforms (``custom_data`` ``world_frame``, or world)."""
         return self.custom_data.get("world_frame", tp.WORLD_FRAME)
 
-    def messages(self, topics: Sequence[str]) -> Iterator[tuple[str, int, Any]]:
-        """``(topic, bag time ns, rosbags message)`` of the named topics, in bag-time order."""
-        conns = [c for t in topics for c in self._by_topic.get(t, [])]
-        if not conns:
-            return
-        source = (self._reader.messages(connections=conns) if self._reader is not None
-                  else self._mcap_messages(conns))
-        for conn, t_ns, raw in source:
+    def messages(self, topics: Sequence[str], start_ns: int | None = None
+                 ) -> Iterator[tuple[str, int, Any]]:
+        """``(topic, bag time ns, rosbags message)`` of the named topics, in bag-time order.
+
+        From bag time ``start_ns`` on (default: the start); damaged regions are skipped as in
+        ``raw_messages``.
+        """
+        for conn, t_ns, raw in self._raw(topics, start_ns):
             try:
                 msg = deserialize(raw, conn.msgtype)
             except Exception as err:  # noqa: BLE001 - rosbags raises several types
                 raise BagError(f"{self.path}: {conn.topic} at {t_ns} ns: cannot decode "
                                f"{conn.msgtype} ({err})") from err
-            yield conn.topic, int(t_ns), msg
+            yield conn.topic, t_ns, msg
 
-    def _mcap_messages(self, conns: Sequence[_McapConnection]
+    def raw_messages(self, topics: Sequence[str], start_ns: int | None = None
+                     ) -> Iterator[tuple[str, int, bytes | memoryview]]:
+        """``(topic, bag time ns, serialised CDR)`` of the named topics, in bag-time order.
+
+        The bytes as recorded (nothing decoded), for a player that republishes them; a
+        ``memoryview`` is only valid until the next message is drawn. Messages in damaged
+        regions are skipped, each region reported once (``damage``, one warning), so a
+        reader of a bag with CRCs never sees bytes that failed their check.
+        """
+        for conn, t_ns, raw in self._raw(topics, start_ns):
+            yield conn.topic, t_ns, raw
+
+    def _raw(self, topics: Sequence[str], start_ns: int | None
+             ) -> Iterator[tuple[Connection | _McapConnection, int, bytes | memoryview]]:
+        conns = [c for t in topics for c in self._by_topic.get(t, [])]
+        if not conns:
+            return
+        if self._reader is None:
+            for conn, t_ns, raw in self._mcap_messages(conns, start_ns):
+                yield conn, int(t_ns), raw
+            return
+        try:
+            for conn, t_ns, raw in self._reader.messages(connections=conns, start=start_ns):
+                yield conn, int(t_ns), raw
+        except Exception as err:  # noqa: BLE001 - a truncated file raises storage errors
+            raise BagError(f"{self.path}: cannot read messages: {err}") from err
+
+    def offered_qos(self, topic: str) -> list[Qos]:
+        """The QoS profiles the recording publishers of ``topic`` offered (rosbags ``Qos``).
+
+        What rosbag2's player re-offers from (``hppf_ros.ros.qos.bag_qos``): from the
+        connections for bags rosbags reads, else from the metadata's
+        ``topics_with_message_count`` (a list, or rosbag2 < 9's YAML string); ``[]`` when
+        nothing was recorded.
+        """
+        if self._reader is not None:
+            return [q for c in self._by_topic.get(topic, [])
+                    for q in (getattr(c.ext, "offered_qos_profiles", None) or [])]
+        out: list[Qos] = []
+        for entry in self.metadata.get("topics_with_message_count") or []:
+            meta = entry.get("topic_metadata", {}) if isinstance(entry, dict) else {}
+            if meta.get("name") == topic:
+                try:
+                    out += parse_qos(meta.get("offered_qos_profiles") or [])
+                except (ReaderError, KeyError, TypeError, AttributeError) as err:
+                    raise BagError(f"{self.path}: metadata offered_qos_profiles of {topic} "
+                                   f"cannot be read ({err})") from err
+        return out
+
+    def damaged_at(self, times_ns: Iterable[int], topics: Iterable[str]) -> bool:
+        """Whether a damaged region found so far may have held ``topics`` at ``times_ns``.
+
+        True when the time range of a region holding one of ``topics`` contains one of
+        ``times_ns`` (bag times or header stamps). A region is known once the read reached
+        its start time, so a caller that has drawn a message later than ``times_ns`` from
+        ``messages``/``raw_messages`` gets the answer for every region that could matter.
+        """
+        wanted = set(topics)
+        times = list(times_ns)
+        return any(r.start_ns <= t <= r.end_ns
+                   for r in self.damage.regions
+                   if not r.topics or wanted.intersection(r.topics)  # () = unknown
+                   for t in times)
+
+    def lost_messages(self, topics: Iterable[str], start_ns: int | None = None,
+                      end_ns: int | None = None) -> int | None:
+        """Messages of ``topics`` lost in the damaged regions found so far.
+
+        Those with bag times in ``[start_ns, end_ns]``, counted from the chunks'
+        MessageIndex records (outside the chunks, so they usually survive). ``None`` when a
+        region holding one of the topics has no readable index for it (the count is then
+        unknown, not zero).
+        """
+        wanted = set(topics)
+        lo = -1 if start_ns is None else start_ns
+        hi = 2**64 if end_ns is None else end_ns
+        count = 0
+        for region in self.damage.regions:
+            if not region.topics:
+                return None  # a chunk whose channels could not be read
+            lost = self._lost.get(region, {})
+            for topic in wanted.intersection(region.topics):
+                if topic not in lost:
+                    return None
+                count += sum(1 for t in lost[topic] if lo <= t <= hi)
+        return count
+
+    def _mcap_messages(self, conns: Sequence[_McapConnection], start_ns: int | None = None
                        ) -> Iterator[tuple[_McapConnection, int, memoryview]]:
         """The connections' messages from every chunk holding one, merged in bag-time order.
+
+        From ``start_ns`` on: chunks that end before it are not read (nor reported damaged).
 
         Ties keep rosbags' order (chunk position in the file, then position in the chunk).
         Each chunk is read when the merge reaches its start time, so only the chunks that
@@ -300,10 +390,12 @@ class BagReader:
         for i, index in enumerate(self._mcap):
             wanted = {c.id: c for c in conns if c.file == i}
             for chunk in index.chunks:
+                if start_ns is not None and chunk.end_ns < start_ns:
+                    continue
                 if not chunk.channel_ids or wanted.keys() & set(chunk.channel_ids):
                     sources.append(self._chunk_messages(i, chunk, wanted))
         for _t, _i, _offset, _pos, conn, t_ns, raw in heapq.merge(*sources):
-            if conn is not None:
+            if conn is not None and (start_ns is None or t_ns >= start_ns):
                 yield conn, t_ns, raw
 
     def _chunk_messages(self, file: int, chunk: McapChunk,
@@ -331,10 +423,15 @@ class BagReader:
                               for c, times in index.lost_times(chunk).items()
                               if c in index.channels}
         self.damage.regions.append(region)
+        log.warning("%s: damaged region skipped (%s): %s", index.path, reason,
+                    self.describe(region))
+
+    def describe(self, region: DamagedRegion) -> str:
+        """``topics A, B, 1.234-1.567 s from the bag start``: a region as users are told it."""
         start = self.start_time_ns
-        log.warning("%s: damaged region skipped (%s): topics %s, %.3f-%.3f s from the bag "
-                    "start", index.path, reason, ", ".join(topics) or "unknown",
-                    (chunk.start_ns - start) * 1e-9, (chunk.end_ns - start) * 1e-9)
+        return (f"topics {', '.join(region.topics) or 'unknown'}, "
+                f"{(region.start_ns - start) * 1e-9:.3f}-{(region.end_ns - start) * 1e-9:.3f} s "
+                f"from the bag start")
 
     def _damaged_frame_set(self, stamp: int, times: set[int], topics: set[str]) -> bool:
         """Whether a frame set may have lost a message to a damaged region of ``topics``.
@@ -342,9 +439,7 @@ class BagReader:
         True when its stamp or one of its messages' bag times lies in the time range of a
         damaged chunk that held one of ``topics``.
         """
-        return any(r.start_ns <= t <= r.end_ns
-                   for r in self.damage.regions if topics.intersection(r.topics)
-                   for t in (stamp, *times))
+        return self.damaged_at((stamp, *times), topics)
 
     def _lost_frame_sets(self, seen: set[int], image_topics: Sequence[str]) -> int:
         """Frame sets whose every message was in damaged chunks, from the message indexes.
