@@ -1,0 +1,153 @@
+# Copyright 2026 hppf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""Detection without ground truth on the real synthetic walk, and the session that uses it.
+
+The sequence is the package's default synthetic HumanEva-II sequence (``cmu_07_01_walk``,
+four cameras, rendered once into the cache), read back with its background recordings as
+in ``test/test_tracker.py``; its ground truth is used only to score what was found.
+Numbers behind the bounds are in ``docs/detection.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from hppf_ros import pipeline
+from hppf_ros.config import TrackerConfig
+from hppf_ros.data.humaneva import HumanEvaSequence
+from hppf_ros.data.synth.cache import default_sequence
+from hppf_ros.detect import Detector, ProportionError, bone_lengths, shape_from_stature
+from hppf_ros.evaluate import error_3d
+from hppf_ros.frame import CameraView
+from hppf_ros.model.fit import fit_shape
+from hppf_ros.session import TrackSession
+from hppf_ros.tracker import Tracker
+
+#: Start frames tried: every 15th frame set at 20 fps (60 Hz frames 1, 46, 91, 136).
+STARTS = (1, 46, 91, 136)
+
+
+@pytest.fixture(scope="module")
+def sequence() -> HumanEvaSequence:
+    return HumanEvaSequence(default_sequence(), "S2", "Combo", 1)
+
+
+@pytest.fixture(scope="module")
+def tracker(sequence) -> Tracker:
+    """A tracker whose observers hold the sequence's Gaussian background models."""
+    tracker = Tracker(TrackerConfig(particles=10))
+    for cam in sequence.camera_names:
+        tracker.set_background(cam, list(sequence.background(cam)))
+    return tracker
+
+
+@pytest.fixture(scope="module")
+def detector(sequence, tracker) -> Detector:
+    fs = sequence.frame_set(sequence.frame_ids[0])
+    return Detector([v.camera for v in fs.views], tracker.apm)
+
+
+def _blank(seq: HumanEvaSequence, frame: int, stamp_ns: int | None = None):
+    """The frame set of ``frame`` with every view its empty room (no ground truth)."""
+    fs = seq.frame_set(frame)
+    views = [CameraView(v.name, v.camera, seq.background(v.name)[i % 10])
+             for i, v in enumerate(fs.views)]
+    return dataclasses.replace(fs, views=views, ground_truth=None,
+                               stamp_ns=fs.stamp_ns if stamp_ns is None else stamp_ns)
+
+
+def test_detection_finds_the_walker_at_every_start(sequence, tracker, detector):
+    true = fit_shape(np.array([sequence.frame_set(f).ground_truth
+                               for f in sequence.frame_ids[::3]]))
+    for frame in STARTS:
+        fs = sequence.frame_set(frame)
+        found = detector.detect(tracker.observe(fs))
+        assert len(found.candidates) == 1, frame
+        best = found.candidates[0]
+        gt = fs.ground_truth
+        # measured: pelvis 11-48 mm off on the floor, joints 88-140 mm (mean), stature
+        # 1.52-1.59 m (the rendered head's top is ~6 cm below the HumanEva head joint)
+        assert np.linalg.norm(best.position_m[:2] - gt[0, :2]) < 0.08, frame
+        assert error_3d(gt, best.joints15).mean < 160.0, frame
+        assert 1.45 < best.stature_m < gt[:, 2].max(), frame
+        assert 0.2 <= best.confidence <= 1.0
+        # segment lengths from the stature: measured 19-27 mm mean, <= 45 mm worst
+        error_mm = 1e3 * np.abs(best.shape.lengths - true.lengths)
+        assert error_mm.mean() < 30.0 and error_mm.max() < 50.0, frame
+
+
+def test_an_empty_room_gives_no_candidate(sequence, tracker, detector):
+    for frame in sequence.frame_ids[:30:10]:
+        found = detector.detect(tracker.observe(_blank(sequence, frame)))
+        assert found.candidates == [] and found.blobs == []
+
+
+def test_proportions_scale_with_stature():
+    short, tall = bone_lengths(1.5), bone_lengths(1.8)
+    assert tall["left_thigh"] / short["left_thigh"] == pytest.approx(1.2)
+    assert short["left_thigh"] == pytest.approx(0.245 * 1.5)
+    assert shape_from_stature(1.8).lengths.sum() > shape_from_stature(1.5).lengths.sum()
+    with pytest.raises(ProportionError, match="stature 0.500 m"):
+        bone_lengths(0.5)
+
+
+def _session(seq: HumanEvaSequence, **kwargs) -> TrackSession:
+    ids = iter(range(1, 100))
+    session = TrackSession(TrackerConfig(particles=60, seed=0), body_id="b0",
+                           new_id=lambda: f"b{next(ids)}", **kwargs)
+    for cam in seq.camera_names:
+        session.set_background(cam, list(seq.background(cam)))
+    return session
+
+
+def test_session_without_ground_truth_searches_then_locks_and_tracks(sequence):
+    session = _session(sequence, init_source="auto")
+    frames = sequence.frame_ids[::3][:10]
+    empty = [_blank(sequence, f) for f in frames[:2]]
+    bare = [dataclasses.replace(sequence.frame_set(f), ground_truth=None) for f in frames[2:]]
+    steps = pipeline.run(session, empty + bare).steps
+    assert [s.reason for s in steps[:2]] == ["detection.none"] * 2
+    assert all(s.estimate is None for s in steps[:2])
+    assert session.counters.skipped["detection.none"] == 2
+    first = steps[2]   # locks on the first frame set that shows the subject
+    assert first.event == "initialised" and first.source == "detection"
+    assert first.body_id == "b0" and first.new_body
+    assert [s.event for s in steps[3:]] == ["tracked"] * 7
+    assert session.state == "tracking" and session.counters.detections == 3
+    truth = [sequence.frame_set(f).ground_truth for f in frames[3:]]
+    errors = [error_3d(g, s.estimate.joints15).mean for g, s in zip(truth, steps[3:],
+                                                                        strict=True)]
+    # measured (60 particles, seed 0): 88-126 mm per frame; from the ground truth 6-52
+    assert np.mean(errors) < 140.0 and max(errors) < 180.0
+
+
+def test_searching_state_and_keeping_up(sequence):
+    session = _session(sequence, init_source="detect", keep_up=True)
+    frame = sequence.frame_ids[0]
+    # three empty frame sets 1 ns apart: the first attempt takes far longer than that
+    stamps = [10**9, 10**9 + 1, 10**9 + 2]
+    steps = pipeline.run(session, [_blank(sequence, frame, t) for t in stamps]).steps
+    assert [s.reason for s in steps] == ["detection.none", "detection.busy", "detection.busy"]
+    assert session.state == "searching" and session.counters.detections == 1
+    assert session.needs_pose
+    # init source 'detect' ignores the ground truth the frame set carries
+    later = sequence.frame_set(sequence.frame_ids[3])
+    step = session.process(dataclasses.replace(later, stamp_ns=5 * 10**9))
+    assert step.event == "initialised" and step.source == "detection"
+    assert session.state == "tracking"
