@@ -156,10 +156,13 @@ def test_equivalent_distortion_models_are_accepted():
 @pytest.mark.parametrize(
     "change, message",
     [
-        ({"distortion_model": "equidistant", "d": [0.1, 0.0, 0.0, 0.0]},
-         "field 'distortion_model' is 'equidistant'"),
-        ({"distortion_model": "rational_polynomial", "d": [0.1] * 8},
-         "field 'distortion_model' is 'rational_polynomial'"),
+        ({"distortion_model": "equidistant", "d": [0.1, 0.0, 0.0]},
+         "field 'd' must have 4 values, got 3"),
+        ({"distortion_model": "rational_polynomial", "d": [0.1] * 5},
+         "field 'd' must have 8 values, got 5"),
+        ({"distortion_model": "fov", "d": [0.1]},
+         "field 'distortion_model' is 'fov'; supported: plumb_bob, rational_polynomial, "
+         "equidistant"),
         ({"d": [0.1, 0.0, 0.0, 0.0]}, "field 'd' must have 5 values, got 4"),
         ({"distortion_model": "none", "d": [0.1, 0, 0, 0, 0]}, "field 'd' is non-zero"),
         ({"k": [0.0] * 9}, r"uncalibrated camera \(field 'k' has K\[0\] == 0\)"),

@@ -35,17 +35,22 @@ from typing import Any
 import numpy as np
 
 from hppf_ros.camera.cal import CalibrationError
-from hppf_ros.camera.model import Camera
+from hppf_ros.camera.model import (
+    DISTORTION_MODELS,
+    EQUIDISTANT,
+    PLUMB_BOB,
+    RATIONAL_POLYNOMIAL,
+    Camera,
+)
 
 __all__ = ["PLUMB_BOB", "camera_from_info", "camera_info_fields"]
 
-PLUMB_BOB = "plumb_bob"
 _NO_DISTORTION_MODELS = ("", "none")
 _MISSING = object()
 
 
 def camera_info_fields(camera: Camera) -> dict[str, Any]:
-    """CameraInfo field values for ``camera``: plumb_bob, ``k`` with ``skew*fx``, ``p = [K|0]``.
+    """CameraInfo values for ``camera``: its distortion, ``k`` with ``skew*fx``, ``p = [K|0]``.
 
     Keys are exactly the sensor_msgs/CameraInfo field names (header excluded: the caller sets
     stamp and ``<cam>_optical_frame``). Full frame, no binning.
@@ -56,7 +61,7 @@ def camera_info_fields(camera: Camera) -> dict[str, Any]:
     return {
         "height": camera.height,
         "width": camera.width,
-        "distortion_model": PLUMB_BOB,
+        "distortion_model": camera.distortion_model,
         "d": [float(x) for x in camera.dist],
         "k": [float(x) for x in K.ravel()],
         "r": [float(x) for x in np.eye(3).ravel()],
@@ -104,28 +109,35 @@ def _count(value: Any, field: str, where: str, positive: bool) -> int:
     return n
 
 
-def _distortion(info: Any, where: str) -> np.ndarray:
-    """The five plumb_bob coefficients, accepting exact equivalents of plumb_bob."""
+def _distortion(info: Any, where: str) -> tuple[str, np.ndarray]:
+    """The distortion model and its coefficients (``hppf_ros.camera.model.DISTORTION_MODELS``).
+
+    No distortion ("" or "none" with zero ``d``) is plumb_bob with zeros, and
+    rational_polynomial with k4 = k5 = k6 = 0 is plumb_bob exactly, so both take the
+    plumb_bob path (the one bags written by this package have).
+    """
     model = _get(info, "distortion_model", where)
     d = _get(info, "d", where)
     d = np.asarray([], dtype=np.float64) if d is None else d
-    if model == PLUMB_BOB:
-        return _numbers(d, "d", where, (5,))
     if model in _NO_DISTORTION_MODELS:
         coeffs = _numbers(d, "d", where, tuple(range(0, 15)))
         if np.any(coeffs != 0):
             raise CalibrationError(
                 f"{where}: field 'd' is non-zero ({coeffs.tolist()}) but distortion_model "
-                f"is {model!r}; expected {PLUMB_BOB!r}"
+                f"is {model!r}; expected one of {', '.join(DISTORTION_MODELS)}"
             )
-        return np.zeros(5)
-    if model == "rational_polynomial":  # plumb_bob exactly when k4 = k5 = k6 = 0
-        coeffs = _numbers(d, "d", where, (8,))
-        if not np.any(coeffs[5:]):
-            return coeffs[:5]
-    raise CalibrationError(
-        f"{where}: field 'distortion_model' is {model!r}; only {PLUMB_BOB!r} is supported"
-    )
+        return PLUMB_BOB, np.zeros(5)
+    if model not in DISTORTION_MODELS:
+        raise CalibrationError(
+            f"{where}: field 'distortion_model' is {model!r}; supported: "
+            f"{', '.join(DISTORTION_MODELS)} (or none)"
+        )
+    coeffs = _numbers(d, "d", where, (DISTORTION_MODELS[model],))
+    if model == RATIONAL_POLYNOMIAL and not np.any(coeffs[5:]):
+        return PLUMB_BOB, coeffs[:5]
+    if model == EQUIDISTANT and not np.any(coeffs):
+        return PLUMB_BOB, np.zeros(5)
+    return model, coeffs
 
 
 def camera_from_info(info: Any, name: str, R: np.ndarray, t: np.ndarray) -> Camera:
@@ -148,7 +160,7 @@ def camera_from_info(info: Any, name: str, R: np.ndarray, t: np.ndarray) -> Came
             f"{where}: field 'k' is not an intrinsic matrix [[fx, s, cx], [0, fy, cy], [0, 0, 1]]: "
             f"{k.tolist()}"
         )
-    dist = _distortion(info, where)
+    model, dist = _distortion(info, where)
     for field, sizes in (("r", (0, 9)), ("p", (0, 12))):
         value = _get(info, field, where, None)
         if value is not None:
@@ -180,5 +192,5 @@ def camera_from_info(info: Any, name: str, R: np.ndarray, t: np.ndarray) -> Came
         fx=fx / bx, fy=fy / by,
         cx=(float(k[2]) - x_off - (bx - 1) / 2.0) / bx,
         cy=(float(k[5]) - y_off - (by - 1) / 2.0) / by,
-        skew=float(k[1]) / fx, dist=dist, R=R, t=t,
+        skew=float(k[1]) / fx, dist=dist, R=R, t=t, distortion_model=model,
     )

@@ -12,12 +12,16 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The calibrated pinhole camera with Bouguet / plumb_bob distortion, in metres.
+"""The calibrated pinhole camera with plumb_bob, rational_polynomial or equidistant distortion.
 
 One ``Camera`` serves the tracker's hot loop (``project`` on 10^5-10^6 points per frame), the
 synthetic renderer (``pixel_rays``) and the ROS layer (``K``, ``dist``, pose). The projection is
 the HumanEva toolbox's ``project2d`` -> Bouguet ``project_points2`` (humaneva.md 2.2), which is
 OpenCV's / ROS ``plumb_bob`` model plus the Bouguet skew ``alpha_c`` (``K[0, 1] = skew * fx``).
+Cameras of real rigs may instead carry ROS's ``rational_polynomial`` (OpenCV's 8-coefficient
+model, k1 k2 p1 p2 k3 k4 k5 k6) or ``equidistant`` (OpenCV's fisheye model, k1..k4 on the
+angle of incidence) calibration; both are projected as OpenCV does (``cv2.projectPoints``,
+``cv2.fisheye.projectPoints``), with the same skew. Lengths in metres.
 
 Conventions: world frame right-handed, z up, metres. ``Xc = R @ X + t`` maps a world point to
 the camera's optical frame (z forward, x right, y down). Pixel coordinates are 0-based with
@@ -37,7 +41,11 @@ import numpy as np
 from hppf_ros.camera.cal import CalData, CalibrationError, read_cal
 
 __all__ = [
+    "DISTORTION_MODELS",
+    "EQUIDISTANT",
     "MIN_DEPTH_M",
+    "PLUMB_BOB",
+    "RATIONAL_POLYNOMIAL",
     "Camera",
     "orthonormalise_rotation",
     "project_all",
@@ -50,6 +58,12 @@ MIN_DEPTH_M = 1e-6
 
 #: Fixed-point iterations of the toolbox's ``comp_distortion_oulu`` inverse.
 UNDISTORT_ITERATIONS = 20
+
+PLUMB_BOB = "plumb_bob"
+RATIONAL_POLYNOMIAL = "rational_polynomial"
+EQUIDISTANT = "equidistant"
+#: Distortion model name (ROS ``CameraInfo.distortion_model``) -> number of coefficients.
+DISTORTION_MODELS: dict[str, int] = {PLUMB_BOB: 5, RATIONAL_POLYNOMIAL: 8, EQUIDISTANT: 4}
 
 _ORTHONORMAL_TOL = 1e-6
 
@@ -156,12 +170,88 @@ def _distort(a: np.ndarray, b: np.ndarray, k: tuple) -> tuple[np.ndarray, np.nda
     return a, b
 
 
+def _distort_rational(a: np.ndarray, b: np.ndarray, k: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """Rational-polynomial distortion of normalised (a, b); ``k`` = (k1, k2, p1, p2, k3..k6).
+
+    OpenCV's 8-coefficient model: the plumb_bob radial factor divided by
+    ``1 + k4 r^2 + k5 r^4 + k6 r^6``. Coefficients as in :func:`_distort`.
+    """
+    k1, k2, p1, p2, k3, k4, k5, k6 = k
+    r2 = a * a + b * b
+    radial = (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1.0 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+    ab2 = 2.0 * a * b
+    xd = a * radial + p1 * ab2 + p2 * (r2 + 2.0 * a * a)
+    yd = b * radial + p1 * (r2 + 2.0 * b * b) + p2 * ab2
+    return xd, yd
+
+
+def _distort_equidistant(a: np.ndarray, b: np.ndarray, k: tuple
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """Equidistant (fisheye) distortion of normalised (a, b); ``k`` = (k1, k2, k3, k4).
+
+    OpenCV's fisheye model: the angle of incidence ``theta = atan(r)`` becomes
+    ``theta (1 + k1 theta^2 + k2 theta^4 + k3 theta^6 + k4 theta^8)`` at the same azimuth.
+    On the axis (r = 0) the scale is its limit, 1.
+    """
+    k1, k2, k3, k4 = k
+    r = np.sqrt(a * a + b * b)
+    theta = np.arctan(r)
+    t2 = theta * theta
+    theta_d = theta * (1.0 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4))))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = np.where(r > 0, theta_d / np.where(r > 0, r, 1.0), 1.0).astype(a.dtype, copy=False)
+    return a * scale, b * scale
+
+
+#: Distortion model name -> the function that applies it to normalised coordinates.
+_DISTORT = {PLUMB_BOB: _distort, RATIONAL_POLYNOMIAL: _distort_rational,
+            EQUIDISTANT: _distort_equidistant}
+
+
+def _undistort_iterative(xd: np.ndarray, yd: np.ndarray, model: str, k: tuple
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """Undistorted normalised (x, y) of distorted (xd, yd) for ``model``.
+
+    plumb_bob and rational_polynomial: the toolbox's (and ``cv2.undistortPoints``')
+    fixed-point iteration ``x = (xd - delta(x)) / radial(x)`` from ``x = xd``; equidistant:
+    Newton's method on ``theta_d(theta)`` (as ``cv2.fisheye.undistortPoints``), then
+    ``r = tan(theta)``.
+    """
+    if model == EQUIDISTANT:
+        k1, k2, k3, k4 = k
+        rd = np.sqrt(xd * xd + yd * yd)
+        theta = rd.copy()
+        for _ in range(UNDISTORT_ITERATIONS):
+            t2 = theta * theta
+            f = theta * (1 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4)))) - rd
+            df = 1 + t2 * (3 * k1 + t2 * (5 * k2 + t2 * (7 * k3 + t2 * 9 * k4)))
+            theta = theta - f / df
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scale = np.where(rd > 0, np.tan(theta) / np.where(rd > 0, rd, 1.0), 1.0)
+        return xd * scale, yd * scale
+    k1, k2, p1, p2, k3 = k[:5]
+    k4, k5, k6 = k[5:] if model == RATIONAL_POLYNOMIAL else (0.0, 0.0, 0.0)
+    x, y = xd.copy(), yd.copy()
+    for _ in range(UNDISTORT_ITERATIONS):
+        r2 = x * x + y * y
+        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        if model == RATIONAL_POLYNOMIAL:
+            radial = radial / (1.0 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+        dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
+        dy = p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
+        x = (xd - dx) / radial
+        y = (yd - dy) / radial
+    return x, y
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class Camera:
-    """A calibrated camera: intrinsics, plumb_bob distortion and world->camera pose (metres).
+    """A calibrated camera: intrinsics, distortion and world->camera pose (metres).
 
-    ``skew`` is Bouguet's ``alpha_c`` (dimensionless, ``K[0, 1] = skew * fx``); ``dist`` is
-    (k1, k2, p1, p2, k3); ``R`` (3, 3) and ``t`` (3,) map world metres to the optical frame,
+    ``skew`` is Bouguet's ``alpha_c`` (dimensionless, ``K[0, 1] = skew * fx``); ``dist`` the
+    coefficients of ``distortion_model`` in ROS / OpenCV order: plumb_bob (k1, k2, p1, p2,
+    k3), rational_polynomial (k1, k2, p1, p2, k3, k4, k5, k6) or equidistant (k1, k2, k3,
+    k4); ``R`` (3, 3) and ``t`` (3,) map world metres to the optical frame,
     ``Xc = R @ X + t``. ``width`` x ``height`` is the image size in pixels.
     Arrays are stored read-only float64; fx, fy, cx, cy, skew as Python floats (so float32
     inputs stay float32 under NumPy 2 promotion).
@@ -178,9 +268,15 @@ class Camera:
     dist: np.ndarray
     R: np.ndarray
     t: np.ndarray
+    distortion_model: str = PLUMB_BOB
 
     def __post_init__(self) -> None:
         where = f"camera {self.name!r}"
+        if self.distortion_model not in DISTORTION_MODELS:
+            raise CalibrationError(
+                f"{where}: distortion_model {self.distortion_model!r} is not one of "
+                f"{', '.join(DISTORTION_MODELS)}")
+        n_dist = DISTORTION_MODELS[self.distortion_model]
         for field in ("width", "height"):
             value = getattr(self, field)
             if int(value) != value or int(value) <= 0:
@@ -195,8 +291,8 @@ class Camera:
             raise CalibrationError(
                 f"{where}: focal lengths must be positive, got fx={self.fx}, fy={self.fy}"
             )
-        dist = np.zeros(5) if self.dist is None else self.dist
-        arrays = (("dist", dist, (5,)), ("R", self.R, (3, 3)), ("t", self.t, (3,)))
+        dist = np.zeros(n_dist) if self.dist is None else self.dist
+        arrays = (("dist", dist, (n_dist,)), ("R", self.R, (3, 3)), ("t", self.t, (3,)))
         for field, value, shape in arrays:
             arr = np.array(value, dtype=np.float64)
             if arr.shape != shape or not np.all(np.isfinite(arr)):
@@ -237,7 +333,10 @@ class Camera:
         )
 
     def to_cal(self) -> CalData:
-        """The ``.cal`` numbers of this camera (translation in mm)."""
+        """The ``.cal`` numbers of this camera (translation in mm); plumb_bob only."""
+        if self.distortion_model != PLUMB_BOB:
+            raise CalibrationError(f"camera {self.name!r}: a .cal file holds plumb_bob "
+                                   f"distortion, not {self.distortion_model}")
         return CalData(
             fc=[self.fx, self.fy], cc=[self.cx, self.cy], alpha_c=self.skew, kc=self.dist,
             R=self.R, T=self.t * 1000.0, source=f"camera {self.name!r}",
@@ -340,16 +439,19 @@ class Camera:
         return uv.reshape(lead + (2,)), valid.reshape(lead)
 
     def _distort(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Normalised (a, b) -> distorted normalised (xd, yd), overwriting a and b in place."""
+        """Normalised (a, b) -> distorted normalised (xd, yd) (plumb_bob: a and b in place)."""
         if not self._distorted:
             return a, b
-        return _distort(a, b, self._k)
+        if self.distortion_model == PLUMB_BOB:
+            return _distort(a, b, self._k)
+        dt = a.dtype.type
+        return _DISTORT[self.distortion_model](a, b, tuple(dt(k) for k in self._k))
 
     def undistort_pixels(self, uv: np.ndarray) -> np.ndarray:
         """Pixels ``(..., 2)`` to undistorted normalised coordinates ``(..., 2)`` (x/z, y/z).
 
         The toolbox's inverse (``normalize`` / ``comp_distortion_oulu``): remove K and skew,
-        then 20 fixed-point iterations ``x = (xd - delta(x)) / radial(x)`` from ``x = xd``.
+        then 20 iterations of ``_undistort_iterative`` for the camera's distortion model.
         Accurate near the image centre; far out with strong distortion it may not converge.
         """
         q = _as_float_points(uv, 2, f"camera {self.name!r}: undistort_pixels")
@@ -360,15 +462,7 @@ class Camera:
             out[..., 0] = xd
             out[..., 1] = yd
             return out
-        k1, k2, p1, p2, k3 = self._k
-        x, y = xd.copy(), yd.copy()
-        for _ in range(UNDISTORT_ITERATIONS):
-            r2 = x * x + y * y
-            radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
-            dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
-            dy = p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
-            x = (xd - dx) / radial
-            y = (yd - dy) / radial
+        x, y = _undistort_iterative(xd, yd, self.distortion_model, self._k)
         out[..., 0] = x
         out[..., 1] = y
         return out
@@ -392,9 +486,10 @@ class Camera:
         if not isinstance(other, Camera):
             return NotImplemented
         return (
-            (self.name, self.width, self.height, self.fx, self.fy, self.cx, self.cy, self.skew)
+            (self.name, self.width, self.height, self.fx, self.fy, self.cx, self.cy, self.skew,
+             self.distortion_model)
             == (other.name, other.width, other.height, other.fx, other.fy, other.cx, other.cy,
-                other.skew)
+                other.skew, other.distortion_model)
             and np.array_equal(self.dist, other.dist)
             and np.array_equal(self.R, other.R)
             and np.array_equal(self.t, other.t)
@@ -412,13 +507,14 @@ def project_all(cameras: Sequence[Camera], points_m: np.ndarray
     each step runs once on ``(C, M)`` arrays instead of once per camera: the likelihood
     projects a few thousand points per camera many times a frame, where the per-call
     overhead of NumPy's ~30 operations is most of the cost. Cameras that differ in whether
-    they distort or have skew are projected one by one.
+    they distort (and with which model) or have skew are projected one by one.
     """
     cams = list(cameras)
     if not cams:
         raise ValueError("project_all: no cameras")
     p = _as_float_points(points_m, 3, "project_all")
-    if len(cams) == 1 or len({(c.distorted, c.skew != 0.0) for c in cams}) > 1:
+    kinds = {(c.distorted and c.distortion_model, c.skew != 0.0) for c in cams}
+    if len(cams) == 1 or len(kinds) > 1:
         proj = [c.project(p) for c in cams]
         return np.stack([q[0] for q in proj]), np.stack([q[1] for q in proj])
     dt = p.dtype.type
@@ -436,7 +532,9 @@ def project_all(cameras: Sequence[Camera], points_m: np.ndarray
     x /= z
     y /= z
     if cams[0].distorted:
-        x, y = _distort(x, y, tuple(per_cam([c._k[i] for c in cams]) for i in range(5)))
+        model = cams[0].distortion_model
+        coeffs = tuple(per_cam([c._k[i] for c in cams]) for i in range(DISTORTION_MODELS[model]))
+        x, y = _DISTORT[model](x, y, coeffs)
     if cams[0].skew != 0.0:
         u = y * per_cam([c.skew for c in cams])
         u += x
