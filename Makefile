@@ -4,16 +4,29 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.hppf-installed
+MSGS_STAMP := $(VENV)/.hppf-msgs-built
+MSGS_SRC   := $(wildcard msgs/build.py msgs/requirements.txt msgs/cmake/*.cmake \
+                msgs/*/package.xml msgs/*/CMakeLists.txt msgs/*/msg/*.msg)
 
-.PHONY: setup test demo lint bench clean
+.PHONY: setup msgs test demo lint bench clean
 
-setup: $(STAMP)
+setup: $(STAMP) $(MSGS_STAMP)
 
-$(STAMP): requirements.txt constraints.txt setup.py setup.cfg package.xml
+$(STAMP): requirements.txt msgs/requirements.txt constraints.txt setup.py setup.cfg package.xml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --disable-pip-version-check -r requirements.txt -c constraints.txt
 	$(PY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e . 2>/dev/null
 	@touch $(STAMP)
+
+# tf2_msgs and hri_msgs (no wheels) built with colcon into $(VENV)/ros_msgs, only where the
+# environment does not already provide them (msgs/build.py); the pip step only installs the
+# toolchain if it is missing (an existing venv: no reinstall).
+msgs: $(MSGS_STAMP)
+
+$(MSGS_STAMP): $(MSGS_SRC) constraints.txt | $(STAMP)
+	$(PY) -m pip install -q --disable-pip-version-check -r msgs/requirements.txt -c constraints.txt
+	$(PY) msgs/build.py
+	@touch $(MSGS_STAMP)
 
 test: setup
 	$(VENV)/bin/ruff check hppf_ros test
