@@ -27,12 +27,12 @@ import numpy as np
 import pytest
 
 from hppf_ros import rep155
-from hppf_ros.commands.fit import fit_clip
 from hppf_ros.data.clips import shipped_clips
 from hppf_ros.joints import JOINT_NAMES
 from hppf_ros.model.kinematics import joint_positions
 from hppf_ros.model.params import HIGH, LOW, N_PARAMS, PARAM_INDEX
 from hppf_ros.model.shape import BodyShape
+from hppf_ros.motion.training import fit_clip
 from hppf_ros.rep155_urdf import body_urdf
 
 BODY = "b7x"
