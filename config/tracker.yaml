@@ -97,12 +97,13 @@ hppf_tracker:
       global_samples_across: 4
       dtype: float32
     # --- node-only parameters (tracker_node; hppf_ros.ros.params), not part of the core config
-    cameras: []                 # [] = every /<cam>/image_raw seen within the first second
+    cameras: []                 # namespaces (C1) or image topics (/camera1/color/image_raw); [] = every /<cam>/image_raw seen within the first second
     world_frame: world
     sync:
-      mode: exact               # exact | approximate
+      mode: approximate         # approximate | exact
       queue_size: 10
       slop_s: 0.05              # approximate: longest span of a set, s
+      timeout_frames: 3.0       # a camera lagging this many frame intervals is left out until it is back
     body_id: ''                 # '' = a fresh REP-155 short random id per track
     initial_pose: []            # 45 floats: 15 joints (hppf_ros.joints.JOINT_NAMES) x y z, m
     init:
@@ -111,6 +112,10 @@ hppf_tracker:
       wait_s: 2.0
     diagnostics_period_s: 1.0
     warn_throttle_s: 5.0
-    # per camera, optional (else <cam>/extrinsics or /tf_static), world -> <cam>_optical_frame:
+    # per camera, optional (else <cam>/extrinsics, else /tf and /tf_static through each image's
+    # header.frame_id), world -> <cam>_optical_frame:
     # extrinsics:
     #   C1: {translation: [x, y, z], rotation: [qx, qy, qz, qw]}
+    # per camera, optional: raw (sensor_msgs/Image) or compressed (<image topic>/compressed)
+    # transport:
+    #   C1: compressed

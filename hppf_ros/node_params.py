@@ -28,20 +28,25 @@ from hppf_ros.joints import N_JOINTS
 SYNC_MODES = ("exact", "approximate")
 
 #: Node-only parameter names not in ``NODE_PARAMETERS`` (shell patterns): per-camera
-#: extrinsics, rclpy's QoS overrides and the standard sim-time switch.
-NODE_ONLY_PATTERNS: tuple[str, ...] = ("extrinsics.*", "qos_overrides.*", "use_sim_time")
+#: extrinsics and transport, rclpy's QoS overrides and the standard sim-time switch.
+NODE_ONLY_PATTERNS: tuple[str, ...] = ("extrinsics.*", "transport.*", "qos_overrides.*",
+                                       "use_sim_time")
 
 #: name -> (default, description, range or None); all read-only. Number arrays must be
 #: written as floats (``[0.0, 1.0]``), as ROS types them by the YAML literal.
 NODE_PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None]] = {
-    "cameras": ([], "Camera namespaces <cam> (inputs <cam>/image_raw and <cam>/camera_info); "
-                    "empty: every /<cam>/image_raw seen within the first second", None),
+    "cameras": ([], "Cameras: namespaces <cam> (inputs <cam>/image_raw, <cam>/camera_info) or "
+                    "image topics (/camera1/color/image_raw, camera_info beside it); empty: "
+                    "every /<cam>/image_raw seen within the first second", None),
     "world_frame": ("world", "Frame of every output and parent of the extrinsics", None),
-    "sync.mode": ("exact", "exact (identical stamps, HumanEva bags) or approximate "
-                           "(C++ message_filters ApproximateTime)", None),
+    "sync.mode": ("approximate", "approximate (C++ message_filters ApproximateTime: "
+                                 "free-running cameras) or exact (identical stamps only)", None),
     "sync.queue_size": (10, "Messages kept per input while a set is waiting", (1, 10_000)),
     "sync.slop_s": (0.05, "approximate: sets spanning more than this [s] are never formed",
                     (0.0, 10.0)),
+    "sync.timeout_frames": (3.0, "A camera that lags the others this many frame intervals is "
+                                 "left out of the sets until it delivers again (while two "
+                                 "or more cameras deliver)", (0.5, 1000.0)),
     "body_id": ("", "REP-155 body id; empty: a fresh short random id per track", None),
     "initial_pose": ([], f"Initial pose: {N_JOINTS * 3} numbers, the {N_JOINTS} joints of "
                          "hppf_ros.joints.JOINT_NAMES (x y z, m, world frame); empty: none",

@@ -64,7 +64,8 @@ class NodeSnapshot:
 
     ``counters`` is the session's :class:`~hppf_ros.session.SessionCounters` (its
     ``skipped`` copied), ``backgrounds`` the per-camera model text, ``sync`` the
-    synchroniser's key/values (empty before the cameras are known).
+    synchroniser's key/values (empty before the cameras are known), ``missing`` the cameras
+    the synchroniser leaves out of the sets for now (late or stopped).
     """
 
     body_id: str
@@ -80,6 +81,7 @@ class NodeSnapshot:
     stopped: list[str]
     backgrounds: dict[str, str]
     sync: list[tuple[str, str]]
+    missing: list[str] = dataclasses.field(default_factory=list)
 
 
 def values(s: NodeSnapshot) -> list[tuple[str, str]]:
@@ -99,6 +101,7 @@ def values(s: NodeSnapshot) -> list[tuple[str, str]]:
         *s.times,
         ("confidence", f"{s.confidence:.6g}" if s.confidence is not None else "nan"),
         ("stopped_inputs", ",".join(s.stopped)),
+        ("cameras.missing", ",".join(s.missing)),
     ]
     out += [(f"background.{cam}", text) for cam, text in s.backgrounds.items()]
     out += [(f"skipped.{k}", str(v)) for k, v in sorted(s.skipped.items())]
@@ -112,6 +115,9 @@ def status(s: NodeSnapshot) -> tuple[bytes, str]:
         return WARN, "waiting for camera topics"
     if s.stopped:
         return WARN, "inputs stopped: " + ", ".join(s.stopped)
+    if s.missing:
+        return WARN, (f"cameras missing: {', '.join(s.missing)} (tracking with "
+                      f"{len(s.cameras) - len(s.missing)} of {len(s.cameras)})")
     if s.lost:
         return WARN, "track lost"
     if s.state != "tracking":

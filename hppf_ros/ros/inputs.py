@@ -24,16 +24,27 @@ counts it by ``kind`` and skips that frame set. ``BackgroundCollector`` gathers 
 ``<cam>/background`` frames (HumanEva's empty-room recordings, which ``hppf humaneva2bag``
 puts in the bag) for the Gaussian background model. Nothing here imports rclpy, so all of
 it is unit-testable with rosbags messages.
+
+Real rigs (issue 13): ``camera_input`` turns a ``cameras`` entry (a namespace ``C1`` or a
+full image topic ``/camera1/color/image_raw``) into the camera's topics; ``TransformTree``
+holds ``/tf`` and ``/tf_static`` and composes the chain from the world frame to each image's
+``header.frame_id`` (tf2_ros has no Python wheel, and the chain is a few matrix products);
+``compressed_to_array`` decodes ``sensor_msgs/CompressedImage`` with OpenCV.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import re
+from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from hppf_ros.camera.extrinsics import optical_frame_id
+from hppf_ros.config import ConfigError
 from hppf_ros.data.bag import topics
 from hppf_ros.data.messages import (
     MessageError,
@@ -162,19 +173,199 @@ def error_kind(err: MessageError) -> str:
     return f"{leaf}.{err.field.split('.')[0].split('[')[0]}"
 
 
+
+# ------------------------------------------------------------------ camera topics
+
+#: Transports a camera's images can arrive by (``transport.<cam>``).
+TRANSPORTS = ("raw", "compressed")
+_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+
+
+@dataclasses.dataclass(frozen=True)
+class CameraInput:
+    """One camera's topics and the name it goes by in frame sets, parameters and diagnostics.
+
+    ``name`` keys ``extrinsics.<name>.*``, ``transport.<name>``, ``~/overlay/<name>`` and the
+    frame set's view; ``frame_id`` is the optical frame assumed when an image's
+    ``header.frame_id`` is empty.
+    """
+
+    name: str
+    image_topic: str
+    info_topic: str
+    extrinsics_topic: str
+    background_topic: str
+
+    @property
+    def frame_id(self) -> str:
+        """The default optical frame, ``<name>_optical_frame``."""
+        return optical_frame_id(self.name)
+
+    def transport_topic(self, transport: str) -> str:
+        """The topic images arrive on by ``transport`` (image_transport's naming)."""
+        return self.image_topic if transport == "raw" else f"{self.image_topic}/{transport}"
+
+
+def camera_input(entry: str) -> CameraInput:
+    """The topics of a ``cameras`` entry; ``ConfigError`` for one that names no camera.
+
+    An entry whose last segment starts with ``image`` (``/camera1/color/image_raw``,
+    ``cam/image_rect_color``) is the image topic itself, its camera_info, extrinsics and
+    background beside it in its namespace, and the camera is named after the namespace
+    (``camera1_color``). Any other entry is a namespace as ``hppf humaneva2bag`` writes them
+    (``C1``: ``C1/image_raw``, ``C1/camera_info``), named as given.
+    """
+    text = str(entry).strip()
+    parts = [p for p in text.split("/") if p]
+    if parts and parts[-1].startswith("image"):
+        namespace = text[: text.rstrip("/").rindex("/")] if len(parts) > 1 else ""
+        name = "_".join(parts[:-1])
+        if not namespace or not _NAME.match(name):
+            raise ConfigError(f"cameras: {entry!r} is an image topic without a namespace "
+                              f"naming its camera (expected e.g. /camera1/color/image_raw)")
+        image = text.rstrip("/")
+        return CameraInput(name, image, f"{namespace}/camera_info",
+                           f"{namespace}/extrinsics", f"{namespace}/background")
+    if not _NAME.match(text):
+        raise ConfigError(f"cameras: {entry!r} is neither a camera namespace (letters, digits, "
+                          f"'_') nor an image topic (.../image_raw)")
+    return CameraInput(text, image_topic(text), camera_info_topic(text),
+                       extrinsics_topic(text), background_topic(text))
+
+
+def camera_inputs(entries: Sequence[str]) -> list[CameraInput]:
+    """``camera_input`` of every entry; ``ConfigError`` when two name the same camera."""
+    inputs = [camera_input(e) for e in entries]
+    names = [c.name for c in inputs]
+    for entry, name in zip(entries, names, strict=True):
+        if names.count(name) > 1:
+            raise ConfigError(f"cameras: {entry!r} and another entry both name camera "
+                              f"{name!r}")
+    return inputs
+
+
+def compressed_to_array(msg: Any, topic: str) -> np.ndarray:
+    """``(H, W, 3)`` uint8 RGB of a sensor_msgs/CompressedImage (jpeg, png: OpenCV decodes).
+
+    OpenCV decodes colour images to BGR whatever ``format`` says the source encoding was
+    (image_transport writes e.g. ``rgb8; jpeg compressed bgr8``), so the channels are
+    swapped here; a grey image comes out as three equal channels.
+    """
+    import cv2
+
+    data = np.frombuffer(bytes(msg.data), dtype=np.uint8)
+    if data.size == 0:
+        raise MessageError(topic, "data", "is empty")
+    image = cv2.imdecode(data, cv2.IMREAD_COLOR)
+    if image is None:
+        raise MessageError(topic, "data", f"{data.size} bytes OpenCV cannot decode as an "
+                           f"image (format {str(msg.format)!r})")
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+
+# ---------------------------------------------------------------------- the TF tree
+
+#: Dynamic transforms kept per child frame (the one nearest a frame set's stamp is used).
+TF_HISTORY = 100
+_MAX_DEPTH = 64
+
+
+def _matrix(R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, t
+    return T
+
+
+class TransformTree:
+    """``/tf`` and ``/tf_static`` by child frame: the chain from a root to any frame.
+
+    Each child has one parent (as in tf2). A static transform replaces the child's earlier
+    one; a dynamic one joins the child's last ``TF_HISTORY`` and the one nearest the asked
+    stamp is used, without interpolation (a camera on a moving mount moves little within
+    one frame interval). Matrices are parent <- child (the child's pose in the parent).
+    """
+
+    def __init__(self) -> None:
+        self._parents: dict[str, str] = {}
+        self._static: dict[str, np.ndarray] = {}
+        self._dynamic: dict[str, deque[tuple[int, np.ndarray]]] = {}
+
+    def add(self, msg: Any, static: bool, topic: str) -> None:
+        """Take one TransformStamped; ``MessageError`` for a bad rotation or translation."""
+        parent, child = str(msg.header.frame_id).lstrip("/"), str(msg.child_frame_id).lstrip("/")
+        if not parent or not child or parent == child:
+            raise MessageError(topic, "child_frame_id",
+                               f"transform {parent!r} -> {child!r} needs two different frames")
+        R, t = transform_to_extrinsics(msg, topic)  # child -> parent is (R^T, -R^T t)
+        T = _matrix(R.T, -R.T @ t)
+        self._parents[child] = parent
+        if static:
+            self._static[child] = T
+            self._dynamic.pop(child, None)
+        else:
+            self._static.pop(child, None)
+            history = self._dynamic.setdefault(child, deque(maxlen=TF_HISTORY))
+            history.append((header_stamp_ns(msg), T))
+
+    def _edge(self, child: str, stamp_ns: int | None) -> np.ndarray:
+        if child in self._static:
+            return self._static[child]
+        history = self._dynamic[child]
+        if stamp_ns is None:
+            return history[-1][1]
+        return min(history, key=lambda item: abs(item[0] - stamp_ns))[1]
+
+    def lookup(self, root: str, frame: str, stamp_ns: int | None = None
+               ) -> tuple[np.ndarray | None, str]:
+        """``root <- frame`` (4x4), or None and why not (no parent, another root, a loop)."""
+        T = np.eye(4)
+        current, chain = frame.lstrip("/"), [frame.lstrip("/")]
+        while current != root:
+            if current not in self._parents:
+                seen = " -> ".join(reversed(chain))
+                return None, (f"frame {current!r} has no parent in /tf or /tf_static "
+                              f"(chain so far {seen})")
+            T = self._edge(current, stamp_ns) @ T
+            current = self._parents[current]
+            chain.append(current)
+            if len(chain) > _MAX_DEPTH:
+                return None, f"the chain from {frame!r} loops ({' -> '.join(chain[:6])} ...)"
+        return T, " -> ".join(reversed(chain))
+
+    def camera_pose(self, root: str, frame: str, stamp_ns: int | None = None
+                    ) -> tuple[tuple[np.ndarray, np.ndarray] | None, str]:
+        """World -> camera ``(R, t)`` of optical frame ``frame`` (None and why, if unknown)."""
+        T, why = self.lookup(root, frame, stamp_ns)
+        if T is None:
+            return None, why
+        R_pose, centre = T[:3, :3], T[:3, 3]
+        # Re-orthonormalise: a product of many float rotations drifts by ~1e-16 per step.
+        R_pose = Rotation.from_matrix(R_pose).as_matrix()
+        return (R_pose.T, -R_pose.T @ centre), why
+
+
 class FrameAssembler:
     """Holds the extrinsics of every camera and turns synced messages into frame sets.
 
-    ``cameras`` fixes the view order (the tracker needs the same cameras in the same order
-    at every step). Extrinsics are world->camera ``(R, t)``; ``source`` records where each
-    came from (parameters win over topics: explicit values are the user's decision).
+    ``cameras`` fixes the view order (a frame set lists the cameras present in this order).
+    Extrinsics are world->camera ``(R, t)``, taken in this order: the parameters, else the
+    latched ``<ns>/extrinsics``, else the TF tree through each image's ``header.frame_id``
+    (explicit values are the user's decision; a TF tree is what a rig publishes anyway).
+    ``source`` records where each held value came from.
     """
 
-    def __init__(self, cameras: Sequence[str], world_frame: str) -> None:
-        self.cameras = list(cameras)
+    def __init__(self, cameras: Sequence[CameraInput | str], world_frame: str,
+                 tree: TransformTree | None = None) -> None:
+        self.inputs = [c if isinstance(c, CameraInput) else camera_input(c) for c in cameras]
+        self.cameras = [c.name for c in self.inputs]
         self.world_frame = world_frame
         self.extrinsics: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self.source: dict[str, str] = {}
+        self.tree = TransformTree() if tree is None else tree
+        self.tf_frames: dict[str, str] = {}  # camera -> the chain its last pose came through
+
+    def _input(self, camera: str) -> CameraInput:
+        return self.inputs[self.cameras.index(camera)]
 
     def set_extrinsics(self, camera: str, R: np.ndarray, t: np.ndarray, source: str) -> bool:
         """Store a camera's pose; False (ignored) if a parameter value is already held."""
@@ -187,9 +378,8 @@ class FrameAssembler:
     def extrinsics_from_transform(self, msg: Any, topic: str, source: str) -> str | None:
         """Take a TransformStamped world -> ``<cam>_optical_frame``; returns the camera.
 
-        Transforms to frames that are not one of our cameras' optical frames return None
-        (``/tf_static`` carries other frames too); a wrong parent frame or a bad rotation is
-        a ``MessageError``.
+        Transforms to frames that are not one of our cameras' optical frames return None;
+        a wrong parent frame or a bad rotation is a ``MessageError``.
         """
         child = str(msg.child_frame_id)
         camera = next((c for c in self.cameras if optical_frame_id(c) == child), None)
@@ -204,24 +394,45 @@ class FrameAssembler:
         self.set_extrinsics(camera, R, t, source)
         return camera
 
+    def _pose(self, camera: str, image_msg: Any, stamp_ns: int
+              ) -> tuple[np.ndarray, np.ndarray]:
+        held = self.extrinsics.get(camera)
+        if held is not None and self.source.get(camera) != "tf":
+            return held
+        cam = self._input(camera)
+        frame = str(image_msg.header.frame_id) or cam.frame_id
+        pose, why = self.tree.camera_pose(self.world_frame, frame, stamp_ns)
+        if pose is None:
+            raise MessageError(cam.extrinsics_topic, "transform",
+                               f"no extrinsics world -> {frame} of {cam.image_topic}'s "
+                               f"header.frame_id: {why} (parameters extrinsics.{camera}.*, "
+                               f"the latched topic or /tf, /tf_static)")
+        self.extrinsics[camera], self.source[camera] = pose, "tf"
+        self.tf_frames[camera] = why
+        return pose
+
     def assemble(self, stamp_ns: int, images: Sequence[Any], infos: Sequence[Any],
-                 ground_truth: np.ndarray | None = None) -> FrameSet:
-        """The frame set of one synced set (``images[i]``, ``infos[i]`` of ``cameras[i]``)."""
-        views = []
-        for name, image_msg, info_msg in zip(self.cameras, images, infos, strict=True):
-            pose = self.extrinsics.get(name)
-            if pose is None:
-                raise MessageError(extrinsics_topic(name), "transform",
-                                   f"no extrinsics world -> {optical_frame_id(name)} yet "
-                                   f"(parameters extrinsics.{name}.*, the latched topic or "
-                                   f"/tf_static)")
-            camera = camera_from_info_message(info_msg, camera_info_topic(name), name, *pose)
-            image = image_to_array(image_msg, image_topic(name))
-            if image.shape[:2] != (camera.height, camera.width):
-                field = "width" if image.shape[1] != camera.width else "height"
-                raise MessageError(image_topic(name), field,
-                                   f"image is {image.shape[1]}x{image.shape[0]} px but "
-                                   f"{camera_info_topic(name)} describes "
+                 ground_truth: np.ndarray | None = None, cameras: Sequence[str] | None = None,
+                 decode: Any = None) -> FrameSet:
+        """The frame set of one synced set: ``images[i]``, ``infos[i]`` of ``cameras[i]``.
+
+        ``cameras`` (default: all, in order) are the cameras present in the set;
+        ``decode(camera, msg)`` converts an image message (default: a raw Image), so the
+        node passes its per-camera transport's decoder.
+        """
+        out = []
+        names = self.cameras if cameras is None else list(cameras)
+        for name, image_msg, info_msg in zip(names, images, infos, strict=True):
+            cam = self._input(name)
+            pose = self._pose(name, image_msg, int(stamp_ns))
+            camera = camera_from_info_message(info_msg, cam.info_topic, name, *pose)
+            pixels = (image_to_array(image_msg, cam.image_topic) if decode is None
+                      else decode(name, image_msg))
+            if pixels.shape[:2] != (camera.height, camera.width):
+                field = "width" if pixels.shape[1] != camera.width else "height"
+                raise MessageError(cam.image_topic, field,
+                                   f"image is {pixels.shape[1]}x{pixels.shape[0]} px but "
+                                   f"{cam.info_topic} describes "
                                    f"{camera.width}x{camera.height}")
-            views.append(CameraView(name=name, camera=camera, image=image))
-        return FrameSet(stamp_ns=int(stamp_ns), views=views, ground_truth=ground_truth)
+            out.append(CameraView(name=name, camera=camera, image=pixels))
+        return FrameSet(stamp_ns=int(stamp_ns), views=out, ground_truth=ground_truth)

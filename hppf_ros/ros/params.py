@@ -25,14 +25,14 @@ out-of-range ``-p`` override at declaration; that refusal, like every bad value,
 ``ConfigError`` naming the parameter. Defaults are the dataclass defaults, which
 ``config/tracker.yaml`` repeats. The node-only names live in ``hppf_ros.node_params``.
 
-Node-only parameters (``NodeParams``): ``cameras`` (empty: every ``/<cam>/image_raw`` the
-node discovers), ``world_frame``, ``sync.mode`` (exact | approximate), ``sync.queue_size``,
-``sync.slop_s``, ``body_id`` (empty: a fresh REP-155 short random id per track),
-``extrinsics.<cam>.translation`` [x, y, z] m and ``extrinsics.<cam>.rotation`` [x, y, z, w]
-(world -> ``<cam>_optical_frame``), ``initial_pose`` (45 numbers: the 15 joints of
+Node-only parameters (``NodeParams``): ``cameras`` (namespaces or image topics; empty:
+every ``/<cam>/image_raw`` the node discovers), ``world_frame``, ``sync.mode`` (approximate |
+exact), ``sync.queue_size``, ``sync.slop_s``, ``sync.timeout_frames``, ``body_id`` (empty: a
+fresh REP-155 short random id per track), ``extrinsics.<cam>.translation`` [x, y, z] m and
+``extrinsics.<cam>.rotation`` [x, y, z, w] (world -> ``<cam>_optical_frame``),
+``transport.<cam>`` (raw | compressed), ``initial_pose`` (45 numbers: the 15 joints of
 ``hppf_ros.joints.JOINT_NAMES``, x y z each, metres, world frame), ``init.source``,
-``init.use_ground_truth``,
-``init.wait_s``, ``diagnostics_period_s`` and ``warn_throttle_s``.
+``init.use_ground_truth``, ``init.wait_s``, ``diagnostics_period_s`` and ``warn_throttle_s``.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ from hppf_ros.node_params import NODE_PARAMETERS, SYNC_MODES
 from hppf_ros.session import INIT_SOURCES
 
 __all__ = ["NODE_PARAMETERS", "SYNC_MODES", "NodeParams", "core_descriptors", "declare_core",
-           "declare_extrinsics", "declare_node"]
+           "declare_extrinsics", "declare_node", "declare_transport"]
 
 
 def _descriptor(rule: Constraint, value: Any) -> ParameterDescriptor:
@@ -142,6 +142,7 @@ class NodeParams:
     sync_mode: str
     sync_queue_size: int
     sync_slop_s: float
+    sync_timeout_frames: float
     body_id: str
     initial_pose: list[float]
     init_source: str
@@ -175,6 +176,7 @@ def declare_node(node: Node) -> NodeParams:
         sync_mode=mode,
         sync_queue_size=values["sync.queue_size"],
         sync_slop_s=values["sync.slop_s"],
+        sync_timeout_frames=values["sync.timeout_frames"],
         body_id=values["body_id"],
         initial_pose=pose,
         init_source=values["init.source"],
@@ -210,3 +212,18 @@ def declare_extrinsics(node: Node, camera: str) -> tuple[list[float], list[float
             raise ConfigError(f"{name}: expected {size} numbers, got {len(numbers)}")
         out.append(numbers)
     return out[0], out[1]
+
+
+def declare_transport(node: Node, camera: str, transports: tuple[str, ...]) -> str:
+    """Declare ``transport.<camera>`` (default ``raw``); ``ConfigError`` for an unknown one.
+
+    ``compressed`` subscribes ``sensor_msgs/CompressedImage`` on ``<image topic>/compressed``
+    (image_transport's naming), which a driver or ``image_transport republish`` offers.
+    """
+    name = f"transport.{camera}"
+    d = ParameterDescriptor(description=f"How {camera}'s images arrive: "
+                                        f"{' | '.join(transports)}", read_only=True)
+    value = node.declare_parameter(name, transports[0], d).value
+    if value not in transports:
+        raise ConfigError(f"{name}: expected one of {transports}, got {value!r}")
+    return str(value)

@@ -55,6 +55,8 @@ def reliable(depth: int, latched: bool) -> QoSProfile:
 LATCHED_QOS = reliable(1, latched=True)
 #: ``/tf_static`` as tf2's listener subscribes it (transient-local, depth 100).
 TF_STATIC_LISTENER_QOS = reliable(100, latched=True)
+#: ``/tf`` as tf2's listener subscribes it (reliable, volatile, depth 100).
+TF_LISTENER_QOS = reliable(100, latched=False)
 #: ``<cam>/background``: room for every latched frame a bag carries (hppf bags carry 10).
 BACKGROUND_QOS = reliable(100, latched=True)
 #: Every tracker output stream.

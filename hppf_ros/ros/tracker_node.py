@@ -25,19 +25,30 @@ converts messages (``hppf_ros.ros.inputs``), feeds one ``hppf_ros.session.TrackS
 is current, and counts) and publishes (``hppf_ros.ros.outputs``, ``/diagnostics`` from
 ``hppf_ros.ros.diagnostics``). Threads:
 
-- the executor thread runs the subscription callbacks: they only feed the synchroniser
-  (``hppf_ros.ros.sync``: exact by default, or C++-faithful approximate) and, for a complete
-  set, convert it to a ``FrameSet`` and put it into a one-slot mailbox. A set still waiting
+- the executor thread runs the subscription callbacks and the steady-clock timers: they only
+  feed the synchroniser (``hppf_ros.ros.sync.CameraSynchronizer`` over C++-faithful
+  approximate sync by default, or exact) and, for a complete set, convert it to a
+  ``FrameSet`` and put it into a one-slot mailbox. A set still waiting
   when a newer one is complete is dropped and counted, so a slow tracker never builds a
   queue and the latency stays one step plus one frame set;
 - one worker thread takes the newest frame set, attaches its ground truth, calls
   ``TrackSession.process`` and publishes the step with the frame set's stamp (``~/joints``
   last, which is what ``bag_player --lockstep`` waits for).
 
-Inputs per camera ``<cam>``: ``<cam>/image_raw``, ``<cam>/camera_info`` (sensor-data QoS,
-overridable with ``qos_overrides.<topic>.subscription.*``), extrinsics from the parameters
-``extrinsics.<cam>.translation/rotation``, else the latched ``<cam>/extrinsics``
-(geometry_msgs/TransformStamped), else ``/tf_static`` when tf2_msgs imports. Background
+Inputs per camera (``cameras`` entries are namespaces ``<cam>`` or image topics such as
+``/camera1/color/image_raw``, see ``inputs.camera_input``): the image (``transport.<cam>``:
+raw ``sensor_msgs/Image``, or ``compressed``: ``sensor_msgs/CompressedImage`` on
+``<image topic>/compressed``, decoded by OpenCV), ``<ns>/camera_info`` beside it (sensor-data
+QoS, overridable with ``qos_overrides.<topic>.subscription.*``), extrinsics from the
+parameters ``extrinsics.<cam>.translation/rotation``, else the latched ``<ns>/extrinsics``
+(geometry_msgs/TransformStamped), else, when tf2_msgs imports, the chain of ``/tf`` and
+``/tf_static`` transforms from ``world_frame`` to the image's ``header.frame_id``
+(``inputs.TransformTree``). Sets are of the cameras that deliver: a camera that lags
+``sync.timeout_frames`` frame intervals is left out (while two or more deliver), named in
+``/diagnostics`` ``cameras.missing`` and taken back with its next message; a set's stamp is
+the first camera's (the first delivering one's while it is out). Every timer runs on the
+steady clock, so with ``use_sim_time`` a paused ``/clock`` (a lock-step replay waiting for
+this node) stops neither camera discovery, the synchroniser's time-outs nor diagnostics. Background
 model: the latched ``<cam>/background`` frames (reliable, transient-local; ``hppf
 humaneva2bag`` puts them in the bag, ``bag_player`` re-offers them) give that camera
 HumanEva's Gaussian model, the same as ``hppf track`` learns from the same bag; before
@@ -78,31 +89,44 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, TransformStamped
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
-from sensor_msgs.msg import CameraInfo, Image, JointState
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image, JointState
 from visualization_msgs.msg import MarkerArray
 
 from hppf_ros import rep155
 from hppf_ros.camera.extrinsics import camera_pose_from_transform, optical_frame_id
 from hppf_ros.config import ConfigError
-from hppf_ros.data.messages import MessageError, header_stamp_ns, pose_array_to_joints
+from hppf_ros.data.messages import (
+    MessageError,
+    header_stamp_ns,
+    image_to_array,
+    pose_array_to_joints,
+)
 from hppf_ros.frame import FrameSet
 from hppf_ros.joints import N_JOINTS
 from hppf_ros.model.kinematics import forward_kinematics
 from hppf_ros.ros import dds, diagnostics, outputs, qos
 from hppf_ros.ros.inputs import (
+    TRANSPORTS,
     BackgroundCollector,
+    CameraInput,
     FrameAssembler,
-    background_topic,
-    camera_info_topic,
+    TransformTree,
+    camera_inputs,
+    compressed_to_array,
     error_kind,
-    extrinsics_topic,
-    image_topic,
 )
 from hppf_ros.ros.mailbox import LatestSlot
-from hppf_ros.ros.params import declare_core, declare_extrinsics, declare_node
-from hppf_ros.ros.sync import ApproximateTimeSynchronizer, ExactTimeSynchronizer, SyncedSet
+from hppf_ros.ros.params import declare_core, declare_extrinsics, declare_node, declare_transport
+from hppf_ros.ros.sync import (
+    ABSENT,
+    ApproximateTimeSynchronizer,
+    CameraSynchronizer,
+    ExactTimeSynchronizer,
+    SyncedSet,
+)
 from hppf_ros.session import Step, TrackSession
 
 NODE_NAME = "hppf_tracker"
@@ -113,6 +137,8 @@ DISCOVERY_SETTLE_S = 1.0
 CAMERA_STOPPED_S = 2.0
 #: A stamp this much before the sequence's newest set restarts it even inside its span.
 JUMP_BACK_NS = 1_000_000_000
+#: Period of the steady timer that lets the synchroniser give up on a late camera [s].
+SYNC_POLL_S = 0.02
 _GT_KEEP = 200
 _IMAGE_TOPIC = re.compile(r"^/([^/]+)/image_raw$")
 
@@ -124,7 +150,8 @@ class TrackerNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self.config = declare_core(self)
         self.params = declare_node(self)
-        self.session = TrackSession(self.config, init_source="auto", reacquire=True,
+        self.session = TrackSession(self.config, init_source=self.params.init_source,
+                                    reacquire=True,
                                     body_id=self.params.body_id or None)
         if self.params.initial_pose:
             self.session.set_initial_pose(
@@ -139,6 +166,11 @@ class TrackerNode(Node):
         self._joint_pub = None
         self._joint_pub_id = ""
         self.cameras: list[str] = []
+        self.inputs: list[CameraInput] = []
+        self.transports: dict[str, str] = {}
+        # Timers that must run while /clock is paused (a lock-step replay waiting for us).
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._tree = TransformTree()  # /tf and /tf_static, filled before the cameras are known
         self.assembler: FrameAssembler | None = None
         self.sync: Any = None
         self._sequence: tuple[int, int] | None = None  # (first, last) set stamp [ns]
@@ -162,15 +194,21 @@ class TrackerNode(Node):
         except ImportError:
             TFMessage = None  # noqa: N806 - the optional message class
         if TFMessage is not None:
-            self.create_subscription(TFMessage, "/tf_static", self._on_tf_static,
+            self.create_subscription(TFMessage, "/tf_static",
+                                     lambda m: self._on_tf(m, "/tf_static", True),
                                      qos.TF_STATIC_LISTENER_QOS)
+            self.create_subscription(TFMessage, "/tf", lambda m: self._on_tf(m, "/tf", False),
+                                     qos.TF_LISTENER_QOS)
         self._discovery_timer = None
         self._discovery_first_seen: float | None = None
         if self.params.cameras:
             self._start_inputs(self.params.cameras)
         else:
-            self._discovery_timer = self.create_timer(0.1, self._discover_cameras)
-        self.create_timer(self.params.diagnostics_period_s, self._publish_diagnostics)
+            self._discovery_timer = self.create_timer(0.1, self._discover_cameras,
+                                                      clock=self.steady)
+        self.create_timer(self.params.diagnostics_period_s, self._publish_diagnostics,
+                          clock=self.steady)
+        self.create_timer(SYNC_POLL_S, self._poll_sync, clock=self.steady)
         self._worker = threading.Thread(target=self._run, name="hppf_tracker_worker",
                                         daemon=True)
         self._worker.start()
@@ -197,47 +235,68 @@ class TrackerNode(Node):
             self.log.info(f"cameras discovered: {found}")
             self._start_inputs(found)
 
-    def _new_sync(self) -> Any:
-        n = 2 * len(self.cameras)
-        if self.params.sync_mode == "exact":
-            return ExactTimeSynchronizer(n, self.params.sync_queue_size, self._on_set)
-        return ApproximateTimeSynchronizer(
-            n, self.params.sync_queue_size, self._on_set,
-            max_interval_ns=int(round(self.params.sync_slop_s * 1e9)))
+    def _new_sync(self) -> CameraSynchronizer:
+        p = self.params
+        if p.sync_mode == "exact":
+            def policy(n: int, callback: Any) -> Any:
+                return ExactTimeSynchronizer(n, p.sync_queue_size, callback)
+        else:
+            def policy(n: int, callback: Any) -> Any:
+                return ApproximateTimeSynchronizer(
+                    n, p.sync_queue_size, callback,
+                    max_interval_ns=int(round(p.sync_slop_s * 1e9)))
+        return CameraSynchronizer(len(self.cameras), policy, self._on_set,
+                                  timeout_frames=p.sync_timeout_frames)
 
     def _start_inputs(self, cameras: list[str]) -> None:
-        self.cameras = list(cameras)
-        self.assembler = FrameAssembler(self.cameras, self.params.world_frame)
+        self.inputs = camera_inputs(cameras)
+        self.cameras = [c.name for c in self.inputs]
+        self.assembler = FrameAssembler(self.inputs, self.params.world_frame, self._tree)
         self.sync = self._new_sync()
         overrides = QoSOverridingOptions.with_default_policies()
-        for i, cam in enumerate(self.cameras):
-            pose = declare_extrinsics(self, cam)
+        for i, cam in enumerate(self.inputs):
+            name = cam.name
+            pose = declare_extrinsics(self, name)
             if pose is not None:
                 try:
                     R, t = camera_pose_from_transform(np.array(pose[0]), np.array(pose[1]))
                 except ValueError as err:
-                    raise ConfigError(f"extrinsics.{cam}: {err}") from err
-                self.assembler.set_extrinsics(cam, R, t, "parameters")
+                    raise ConfigError(f"extrinsics.{name}: {err}") from err
+                self.assembler.set_extrinsics(name, R, t, "parameters")
+            transport = self.transports[name] = declare_transport(self, name, TRANSPORTS)
             self.create_subscription(
-                Image, image_topic(cam), lambda m, i=2 * i: self._on_input(i, m),
+                Image if transport == "raw" else CompressedImage, cam.transport_topic(transport),
+                lambda m, i=2 * i: self._on_input(i, m),
                 qos.SENSOR_QOS, qos_overriding_options=overrides)
             self.create_subscription(
-                CameraInfo, camera_info_topic(cam), lambda m, i=2 * i + 1: self._on_input(i, m),
+                CameraInfo, cam.info_topic, lambda m, i=2 * i + 1: self._on_input(i, m),
                 qos.SENSOR_QOS, qos_overriding_options=overrides)
             self.create_subscription(
-                TransformStamped, extrinsics_topic(cam),
-                lambda m, cam=cam: self._on_extrinsics(m, extrinsics_topic(cam)),
+                TransformStamped, cam.extrinsics_topic,
+                lambda m, cam=cam: self._on_extrinsics(m, cam.extrinsics_topic),
                 qos.LATCHED_QOS)
-            self._overlay_pubs[cam] = self.create_publisher(Image, f"~/overlay/{cam}",
-                                                            qos.OUTPUT_QOS)
+            self._overlay_pubs[name] = self.create_publisher(Image, f"~/overlay/{name}",
+                                                             qos.OUTPUT_QOS)
             sub = self.create_subscription(
-                Image, background_topic(cam), lambda m, cam=cam: self._on_background(cam, m),
+                Image, cam.background_topic, lambda m, name=name: self._on_background(name, m),
                 qos.BACKGROUND_QOS)
-            self._backgrounds[cam] = BackgroundCollector(sub.topic_name)
+            self._backgrounds[name] = BackgroundCollector(sub.topic_name)
+        self.log.info("inputs: " + "; ".join(
+            f"{c.name}: {c.transport_topic(self.transports[c.name])} + {c.info_topic}"
+            for c in self.inputs) + f" ({self.params.sync_mode} sync)")
 
     def _input_topic(self, index: int) -> str:
-        cam = self.cameras[index // 2]
-        return image_topic(cam) if index % 2 == 0 else camera_info_topic(cam)
+        cam = self.inputs[index // 2]
+        return cam.transport_topic(self.transports[cam.name]) if index % 2 == 0 \
+            else cam.info_topic
+
+    def _decode(self, camera: str, msg: Any) -> np.ndarray:
+        """The RGB pixels of ``camera``'s image message, by its transport."""
+        cam = self.inputs[self.cameras.index(camera)]
+        topic = cam.transport_topic(self.transports[camera])
+        if self.transports[camera] == "compressed":
+            return compressed_to_array(msg, topic)
+        return image_to_array(msg, topic)
 
     def warn(self, kind: str, text: str) -> None:
         """A warning, at most once per ``warn_throttle_s`` per kind."""
@@ -273,7 +332,7 @@ class TrackerNode(Node):
             self.sync.reset()
             self._sequence = None
         before = self.sync.statistics
-        self.sync.add(index, stamp, msg)
+        self.sync.add(index, stamp, msg, time.monotonic())
         after = self.sync.statistics
         if after.duplicates[index] > before.duplicates[index]:
             self._skip("header.stamp.duplicate",
@@ -283,13 +342,22 @@ class TrackerNode(Node):
                        f"{topic}: field 'header.stamp' {stamp} ns is older than the last "
                        f"frame set")
 
+    def _poll_sync(self) -> None:
+        if self.sync is not None:
+            self.sync.poll(time.monotonic())
+
     def _on_set(self, synced: SyncedSet) -> None:
-        """A complete set: convert and hand over (no tracking here)."""
+        """A complete set (of the cameras that delivered): convert and hand over."""
         first = synced.stamp_ns if self._sequence is None else self._sequence[0]
         self._sequence = (first, synced.stamp_ns)
-        images, infos = synced.messages[0::2], synced.messages[1::2]
+        present = [i for i in range(len(self.cameras))
+                   if ABSENT not in synced.messages[2 * i:2 * i + 2]]
+        images = [synced.messages[2 * i] for i in present]
+        infos = [synced.messages[2 * i + 1] for i in present]
         try:
-            frame_set = self.assembler.assemble(synced.stamp_ns, images, infos)
+            frame_set = self.assembler.assemble(
+                synced.stamp_ns, images, infos, cameras=[self.cameras[i] for i in present],
+                decode=self._decode)
         except MessageError as err:
             self._skip(error_kind(err), str(err))
             return
@@ -306,14 +374,13 @@ class TrackerNode(Node):
                       f"{msg.child_frame_id!r}, expected one of "
                       f"{[optical_frame_id(c) for c in self.cameras]}")
 
-    def _on_tf_static(self, msg: Any) -> None:
-        if self.assembler is None:
-            return
+    def _on_tf(self, msg: Any, topic: str, static: bool) -> None:
+        """Every transform joins the tree (cameras may be configured after it arrived)."""
         for tf in msg.transforms:
             try:
-                self.assembler.extrinsics_from_transform(tf, "/tf_static", "/tf_static")
+                self._tree.add(tf, static, topic)
             except MessageError as err:
-                self.warn("extrinsics./tf_static", str(err))
+                self.warn(f"extrinsics.{topic}", str(err))
 
     def _on_background(self, camera: str, msg: Any) -> None:
         collector = self._backgrounds[camera]
@@ -492,9 +559,10 @@ class TrackerNode(Node):
 
     def _stopped_text(self, topic: str, stopped: list[str]) -> str:
         """Why ``topic`` is silent: an image whose camera_info still arrives points at DDS."""
-        for cam in self.cameras:
-            info = camera_info_topic(cam)
-            if topic == image_topic(cam) and info in self._last_message and info not in stopped:
+        for i, cam in enumerate(self.inputs):
+            info = cam.info_topic
+            if topic == self._input_topic(2 * i) and info in self._last_message \
+                    and info not in stopped:
                 return dds.large_messages_text(topic, CAMERA_STOPPED_S)
         return (f"{topic}: no message for more than {CAMERA_STOPPED_S:g} s "
                 "while other inputs deliver")
@@ -520,8 +588,10 @@ class TrackerNode(Node):
                 confidence=None if estimate is None else estimate.confidence,
                 lost=estimate is not None and estimate.lost,
                 stopped=self._stopped_cameras(),
+                missing=[self.cameras[c] for c in self.sync.absent_cameras()] if self.sync
+                else [],
                 backgrounds={cam: self._background_text(cam) for cam in self.cameras},
-                sync=self.sync.statistics.key_values(names) if self.sync else [])
+                sync=self.sync.key_values(names) if self.sync else [])
 
     def diagnostic_values(self) -> list[tuple[str, str]]:
         """The ``/diagnostics`` key/values."""
