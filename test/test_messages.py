@@ -14,6 +14,7 @@
 
 """Message conversions on real rosbags dataclasses and real rclpy (Kilted wheel) messages."""
 
+import cv2
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseArray, TransformStamped
@@ -115,8 +116,8 @@ def test_bgr_mono_and_padded_rows_convert_to_rgb():
 def test_image_errors_name_topic_and_field(make):
     rgb = _rgb(4, 3)
     bad = _fields("rgb8", rgb)
-    bad["encoding"] = "yuv422"
-    with pytest.raises(MessageError, match=r"^/C1/image_raw: field 'encoding': .*'yuv422'") as e:
+    bad["encoding"] = "32FC1"
+    with pytest.raises(MessageError, match=r"^/C1/image_raw: field 'encoding': .*'32FC1'") as e:
         image_to_array(make(bad), TOPIC)
     assert (e.value.topic, e.value.field) == (TOPIC, "encoding")
 
@@ -225,3 +226,85 @@ def test_oversized_image_is_refused_from_its_header_before_any_array():
                             "step": width * 3, "data": np.zeros(1, np.uint8)})
         with pytest.raises(MessageError, match=rf"^/C1/image_raw: field '{field}': {text}"):
             image_to_array(msg, TOPIC)
+
+
+# ----------------------------------------------------------------- bayer, yuv422, 16-bit
+
+#: ROS bayer encoding -> the colour (0 R, 1 G, 2 B) of the mosaic's 2 x 2 cell, row-major.
+BAYER_CELLS = {"bayer_rggb8": (0, 1, 1, 2), "bayer_bggr8": (2, 1, 1, 0),
+               "bayer_gbrg8": (1, 2, 0, 1), "bayer_grbg8": (1, 0, 2, 1)}
+
+
+def _mosaic(rgb: np.ndarray, encoding: str) -> np.ndarray:
+    """What a sensor with that colour filter array records of the scene ``rgb``."""
+    cell = BAYER_CELLS[encoding]
+    raw = np.empty(rgb.shape[:2], np.uint8)
+    for i, colour in enumerate(cell):
+        dy, dx = divmod(i, 2)
+        raw[dy::2, dx::2] = rgb[dy::2, dx::2, colour]
+    return raw
+
+
+@pytest.mark.parametrize("encoding", sorted(BAYER_CELLS))
+@pytest.mark.parametrize("make", [_rosbags_image, _rclpy_image])
+def test_bayer_is_demosaiced_as_opencv_does(encoding, make):
+    # A flat-coloured scene: whatever the interpolation, every pixel gets the colour back,
+    # which only the right pattern -> OpenCV code mapping gives (a wrong one swaps R and B).
+    colour = np.array([200, 90, 30], np.uint8)
+    flat = np.broadcast_to(colour, (8, 10, 3)).copy()
+    out = image_to_array(make(_fields(encoding, _mosaic(flat, encoding), step=12)), TOPIC)
+    np.testing.assert_array_equal(out[2:-2, 2:-2], flat[2:-2, 2:-2])
+    # A random mosaic: exactly cv2.cvtColor with cv_bridge's code for that pattern.
+    raw = np.random.default_rng(3).integers(0, 256, (6, 8), dtype=np.uint8)
+    code = {"bayer_rggb8": cv2.COLOR_BayerBG2RGB, "bayer_bggr8": cv2.COLOR_BayerRG2RGB,
+            "bayer_gbrg8": cv2.COLOR_BayerGR2RGB, "bayer_grbg8": cv2.COLOR_BayerGB2RGB}[encoding]
+    out = image_to_array(make(_fields(encoding, raw)), TOPIC)
+    assert out.shape == (6, 8, 3) and out.dtype == np.uint8
+    np.testing.assert_array_equal(out, cv2.cvtColor(raw, code))
+
+
+@pytest.mark.parametrize("encoding, code, u_first", [
+    ("yuv422", cv2.COLOR_YUV2RGB_UYVY, True), ("uyvy", cv2.COLOR_YUV2RGB_UYVY, True),
+    ("yuv422_yuy2", cv2.COLOR_YUV2RGB_YUYV, False), ("yuyv", cv2.COLOR_YUV2RGB_YUYV, False)])
+def test_yuv422_converts_as_opencv_does(encoding, code, u_first):
+    rng = np.random.default_rng(4)
+    packed = rng.integers(16, 236, (4, 6, 2), dtype=np.uint8)
+    out = image_to_array(_rosbags_image(_fields(encoding, packed, step=6 * 2 + 4)), TOPIC)
+    np.testing.assert_array_equal(out, cv2.cvtColor(packed, code))
+    # Grey (U = V = 128) with luma Y: R = G = B, and the luma bytes are where the layout says.
+    grey = np.full((2, 4, 2), 128, np.uint8)
+    luma = np.array([[60, 120, 180, 240], [30, 90, 150, 210]], np.uint8)
+    grey[:, :, 1 if u_first else 0] = luma
+    out = image_to_array(_rosbags_image(_fields(encoding, grey)), TOPIC).astype(int)
+    assert np.all(out[..., 0] == out[..., 1]) and np.all(out[..., 1] == out[..., 2])
+    assert np.all(np.diff(out[..., 0], axis=1) > 0)           # luma order kept
+
+
+@pytest.mark.parametrize("bigendian", [0, 1])
+@pytest.mark.parametrize("encoding, channels", [("mono16", 1), ("rgb16", 3), ("bgr16", 3)])
+def test_16_bit_is_scaled_over_the_full_range(encoding, channels, bigendian):
+    rng = np.random.default_rng(5)
+    values = rng.integers(0, 65536, (5, 7, channels), dtype=np.uint16)
+    values[0, 0] = 0
+    values[0, 1] = 65535
+    fields = _fields(encoding, values.astype(">u2" if bigendian else "<u2").view(np.uint8))
+    fields["is_bigendian"] = bigendian
+    out = image_to_array(_rclpy_image(fields), TOPIC)
+    eight = cv2.convertScaleAbs(values if channels > 1 else values[..., 0], alpha=255 / 65535)
+    if channels == 1:
+        want = cv2.cvtColor(eight, cv2.COLOR_GRAY2RGB)
+    else:
+        want = eight if encoding == "rgb16" else cv2.cvtColor(eight, cv2.COLOR_BGR2RGB)
+    np.testing.assert_array_equal(out, want)
+    assert tuple(out[0, 0]) == (0, 0, 0) and tuple(out[0, 1]) == (255, 255, 255)
+
+
+def test_new_encodings_refuse_impossible_sizes():
+    odd = _fields("bayer_rggb8", np.zeros((4, 5), np.uint8))
+    with pytest.raises(MessageError, match=r"^/C1/image_raw: field 'width': 5 is odd"):
+        image_to_array(_rosbags_image(odd), TOPIC)
+    short = _fields("mono16", np.zeros((4, 5, 2), np.uint8))
+    short["step"] = 9
+    short["data"] = short["data"][:36]
+    with pytest.raises(MessageError, match=r"field 'step': 9 bytes is too small .*>= 10"):
+        image_to_array(_rosbags_image(short), TOPIC)

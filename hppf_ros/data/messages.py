@@ -27,8 +27,9 @@ wrong encoding or a truncated buffer is otherwise only seen as a garbled image m
 from __future__ import annotations
 
 import array
+import dataclasses
 import importlib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -77,16 +78,83 @@ def header_stamp_ns(msg: Any) -> int:
 
 # ------------------------------------------------------------------------------- images
 
-# encoding -> (channels, index of R, G, B within a pixel); mono is replicated to RGB.
-_ENCODINGS: dict[str, tuple[int, tuple[int, int, int]]] = {
-    "rgb8": (3, (0, 1, 2)),
-    "bgr8": (3, (2, 1, 0)),
-    "rgba8": (4, (0, 1, 2)),
-    "bgra8": (4, (2, 1, 0)),
-    "mono8": (1, (0, 0, 0)),
-    "8UC1": (1, (0, 0, 0)),
-    "8UC3": (3, (2, 1, 0)),  # OpenCV's default channel order is BGR
+def _pick(rgb_index: tuple[int, int, int]) -> Callable[[np.ndarray], np.ndarray]:
+    """Channels ``rgb_index`` of ``(H, W, C)`` pixels as a fresh RGB array (mono replicated)."""
+    if rgb_index == (0, 1, 2):
+        return lambda px: np.array(px[:, :, :3])  # a writable copy that outlives the buffer
+    return lambda px: np.ascontiguousarray(px[:, :, list(rgb_index)])
+
+
+def _cv2_code(code_name: str) -> Callable[[np.ndarray], np.ndarray]:
+    """``cv2.cvtColor`` with ``cv2.<code_name>`` (OpenCV imported on first use)."""
+    def convert(px: np.ndarray) -> np.ndarray:
+        import cv2
+
+        src = px[:, :, 0] if px.shape[2] == 1 else px
+        return cv2.cvtColor(np.ascontiguousarray(src), getattr(cv2, code_name))
+    return convert
+
+
+def scale_16_to_8(values: np.ndarray) -> np.ndarray:
+    """16-bit values to 8 bits over the full range: ``round(v * 255 / 65535)`` = ``(v+128)//257``.
+
+    The full 0..65535 range maps to 0..255, as cv_bridge's 16 -> 8 bit conversion does
+    (``convertTo(CV_8U, 255 / 65535)``): a 12-bit camera stored in 16 bits comes out dark,
+    but nothing saturates, whatever the sensor's bit depth.
+    """
+    return ((values.astype(np.uint32) + 128) // 257).astype(np.uint8)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Encoding:
+    """How one ``sensor_msgs/Image`` encoding becomes ``(H, W, 3)`` uint8 RGB.
+
+    ``channels`` values of ``depth`` bytes per pixel (yuv422: 2 bytes shared per pixel);
+    ``convert`` maps the ``(H, W, channels)`` uint8 / uint16 pixels to RGB uint8;
+    ``even_width`` / ``even_height``: the size must be even (a Bayer mosaic's 2 x 2 cells,
+    yuv422's pixel pairs sharing U and V).
+    """
+
+    channels: int
+    convert: Callable[[np.ndarray], np.ndarray]
+    depth: int = 1
+    even_width: bool = False
+    even_height: bool = False
+
+
+def _sixteen(rgb_index: tuple[int, int, int]) -> Callable[[np.ndarray], np.ndarray]:
+    pick = _pick(rgb_index)
+    return lambda px: pick(scale_16_to_8(px))
+
+
+# ROS image_encodings names; OpenCV names a Bayer pattern by its second row's 2nd/3rd
+# pixels, hence bayer_rggb8 -> BayerBG (cv_bridge's table). ROS yuv422 is UYVY.
+_ENCODINGS: dict[str, _Encoding] = {
+    "rgb8": _Encoding(3, _pick((0, 1, 2))),
+    "bgr8": _Encoding(3, _pick((2, 1, 0))),
+    "rgba8": _Encoding(4, _pick((0, 1, 2))),
+    "bgra8": _Encoding(4, _pick((2, 1, 0))),
+    "mono8": _Encoding(1, _pick((0, 0, 0))),
+    "8UC1": _Encoding(1, _pick((0, 0, 0))),
+    "8UC3": _Encoding(3, _pick((2, 1, 0))),  # OpenCV's default channel order is BGR
+    "bayer_rggb8": _Encoding(1, _cv2_code("COLOR_BayerBG2RGB"), even_width=True, even_height=True),
+    "bayer_bggr8": _Encoding(1, _cv2_code("COLOR_BayerRG2RGB"), even_width=True, even_height=True),
+    "bayer_gbrg8": _Encoding(1, _cv2_code("COLOR_BayerGR2RGB"), even_width=True, even_height=True),
+    "bayer_grbg8": _Encoding(1, _cv2_code("COLOR_BayerGB2RGB"), even_width=True, even_height=True),
+    "yuv422": _Encoding(2, _cv2_code("COLOR_YUV2RGB_UYVY"), even_width=True),
+    "uyvy": _Encoding(2, _cv2_code("COLOR_YUV2RGB_UYVY"), even_width=True),
+    "yuv422_yuy2": _Encoding(2, _cv2_code("COLOR_YUV2RGB_YUYV"), even_width=True),
+    "yuyv": _Encoding(2, _cv2_code("COLOR_YUV2RGB_YUYV"), even_width=True),
+    "mono16": _Encoding(1, _sixteen((0, 0, 0)), depth=2),
+    "16UC1": _Encoding(1, _sixteen((0, 0, 0)), depth=2),
+    "rgb16": _Encoding(3, _sixteen((0, 1, 2)), depth=2),
+    "bgr16": _Encoding(3, _sixteen((2, 1, 0)), depth=2),
+    "rgba16": _Encoding(4, _sixteen((0, 1, 2)), depth=2),
+    "bgra16": _Encoding(4, _sixteen((2, 1, 0)), depth=2),
 }
+
+#: The encodings ``image_to_array`` accepts.
+IMAGE_ENCODINGS = tuple(_ENCODINGS)
 
 
 def _as_bytes(data: Any, topic: str, field: str) -> np.ndarray:
@@ -106,10 +174,13 @@ def _as_bytes(data: Any, topic: str, field: str) -> np.ndarray:
 def image_to_array(msg: Any, topic: str) -> np.ndarray:
     """``(H, W, 3)`` uint8 RGB copy of a sensor_msgs/Image.
 
-    Accepts rgb8, bgr8, rgba8, bgra8, mono8 (and 8UC1/8UC3 as mono/BGR), up to the size
-    bounds of ``hppf_ros.limits`` (checked on the header fields first). Rows may be padded
-    (``step >= width * channels``); ``data`` must hold exactly ``step * height`` bytes, as the
-    message definition requires.
+    Accepts rgb8, bgr8, rgba8, bgra8, mono8 (and 8UC1/8UC3 as mono/BGR); the four 8-bit
+    Bayer mosaics (demosaiced by OpenCV, bilinear); yuv422 / uyvy and yuv422_yuy2 / yuyv
+    (OpenCV's YUV -> RGB); mono16, rgb16, bgr16, rgba16, bgra16 (and 16UC1), byte order from
+    ``is_bigendian``, scaled to 8 bits by :func:`scale_16_to_8`. Up to the size bounds of
+    ``hppf_ros.limits`` (checked on the header fields first). Rows may be padded
+    (``step >= width * bytes per pixel``); ``data`` must hold exactly ``step * height``
+    bytes, as the message definition requires.
     """
     height, width, step = int(msg.height), int(msg.width), int(msg.step)
     encoding = str(msg.encoding)
@@ -124,21 +195,26 @@ def image_to_array(msg: Any, topic: str) -> np.ndarray:
     too_big = image_size_problem(width, height)
     if too_big is not None:  # before any array of that size exists
         raise MessageError(topic, *too_big)
-    channels, rgb_index = _ENCODINGS[encoding]
-    row_bytes = width * channels
+    spec = _ENCODINGS[encoding]
+    for field, size, even in (("width", width, spec.even_width),
+                              ("height", height, spec.even_height)):
+        if even and size % 2:
+            raise MessageError(topic, field, f"{size} is odd; {encoding} needs an even {field}")
+    row_bytes = width * spec.channels * spec.depth
     if step < row_bytes:
         raise MessageError(topic, "step",
-                           f"{step} bytes is too small for {width} px x {channels} channel(s) "
-                           f"of {encoding} (expected >= {row_bytes})")
+                           f"{step} bytes is too small for {width} px x {spec.channels} "
+                           f"channel(s) of {encoding} (expected >= {row_bytes})")
     data = _as_bytes(msg.data, topic, "data")
     if data.size != step * height:
         raise MessageError(topic, "data",
                            f"has {data.size} bytes, expected step * height = {step} * {height} "
                            f"= {step * height}")
-    pixels = data.reshape(height, step)[:, :row_bytes].reshape(height, width, channels)
-    if rgb_index == (0, 1, 2) and channels == 3:
-        return np.array(pixels)  # a writable copy that outlives the message buffer
-    return np.ascontiguousarray(pixels[:, :, list(rgb_index)])
+    rows = data.reshape(height, step)[:, :row_bytes]
+    if spec.depth == 2:
+        order = ">" if int(getattr(msg, "is_bigendian", 0)) else "<"
+        rows = np.ascontiguousarray(rows).view(f"{order}u2")
+    return spec.convert(rows.reshape(height, width, spec.channels))
 
 
 def array_to_image_fields(rgb: np.ndarray) -> dict[str, Any]:
@@ -165,7 +241,7 @@ def image_fields(rgb: np.ndarray, stamp_ns: int, frame_id: str) -> dict[str, Any
 # --------------------------------------------------------------------------- camera info
 
 def camera_info_message_fields(camera: Camera, stamp_ns: int, frame_id: str) -> dict[str, Any]:
-    """Full sensor_msgs/CameraInfo fields (plumb_bob) of a camera, header included."""
+    """Full sensor_msgs/CameraInfo fields (the camera's distortion model), header included."""
     return {"header": header_fields(stamp_ns, frame_id), **camera_info_fields(camera)}
 
 
