@@ -20,7 +20,11 @@ compares with a baseline measured in the same run and with the paper (13 s per f
 
 ``hppf bench accuracy [--quick] --json accuracy.json --report DIR`` reproduces the paper's
 tables 1-4 on synthetic sequences (resumable: runs are journalled in ``--out``).
-See ``hppf_ros.bench.speed`` and ``hppf_ros.bench.accuracy`` for what is measured.
+
+``hppf bench init [--quick] --json init.json --markdown init.md`` starts the tracker from
+the images alone (no ground truth) and measures locking, false detections in empty rooms
+and re-acquisition after the subject returns.
+See ``hppf_ros.bench.speed``, ``.accuracy`` and ``.init`` for what is measured.
 """
 
 from __future__ import annotations
@@ -60,7 +64,7 @@ def _check_outputs(args: argparse.Namespace, options: tuple[str, ...]) -> None:
 
 
 def register(subparsers: Any) -> None:
-    """Add ``bench`` with its ``speed`` and ``accuracy`` subcommands."""
+    """Add ``bench`` with its ``speed``, ``accuracy`` and ``init`` subcommands."""
     p = subparsers.add_parser("bench", help="speed and accuracy benchmarks",
                               description=__doc__,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -101,6 +105,18 @@ def register(subparsers: Any) -> None:
                    help="write Markdown tables and PNG plots into this folder")
     a.add_argument("--force", action="store_true", help=_FORCE_HELP)
     a.set_defaults(func=run_accuracy)
+
+    i = sub.add_parser("init", help="starting and re-acquiring without ground truth")
+    i.add_argument("--quick", action="store_true",
+                   help="small regression subset (walking, one start, one seed, empty room)")
+    i.add_argument("--seeds", type=int, default=5, help="seeds per start (default 5)")
+    i.add_argument("--starts", type=int, default=3, help="start frame sets per clip (default 3)")
+    i.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
+    i.add_argument("--json", type=Path, default=None, help="write the results here")
+    i.add_argument("--markdown", "--report", dest="markdown", type=Path, default=None,
+                   help="write a Markdown table here")
+    i.add_argument("--force", action="store_true", help=_FORCE_HELP)
+    i.set_defaults(func=run_init)
 
 
 def run_speed(args: argparse.Namespace) -> int:
@@ -164,4 +180,27 @@ def run_accuracy(args: argparse.Namespace) -> int:
             files = accuracy.write_report(result, folder)
         for path in files:
             print(f"wrote {args.report / path.relative_to(folder)}", file=sys.stderr)
+    return 0
+
+
+def run_init(args: argparse.Namespace) -> int:
+    """Run the initialisation bench; print the goals; write JSON and Markdown."""
+    from hppf_ros.bench import init
+    from hppf_ros.data.outputs import atomic_write_json, atomic_write_text, markdown
+
+    if args.seeds < 1 or args.starts < 1 or args.jobs < 1:
+        print(f"hppf bench init: error: --seeds, --starts and --jobs must be >= 1 (got "
+              f"{args.seeds}, {args.starts}, {args.jobs})", file=sys.stderr)
+        return 2
+    _check_outputs(args, ("json", "markdown"))
+    cases = init.quick_plan() if args.quick else init.full_plan(args.seeds, args.starts)
+    result = init.run_init(cases, jobs=args.jobs,
+                           log=lambda m: print(m, file=sys.stderr, flush=True))
+    for g in result["goals"]:
+        print(f"goal: {g['goal']}: {g['reached']} (target {g['target']}) "
+              f"{'met' if g['met'] else 'NOT met, gap ' + str(g['gap'])}")
+    if args.json:
+        atomic_write_json(args.json, result)
+    if args.markdown:
+        atomic_write_text(args.markdown, markdown(init.markdown_report(result)))
     return 0
