@@ -74,7 +74,7 @@ def test_track_writes_result_bag_and_summary(bag, tmp_path):
     gt = next(iter(src_ground_truth(bag).values()))
     assert np.linalg.norm(first - gt, axis=1).mean() < 0.015     # the fitted initial pose
     msg = states[-1][2]
-    assert list(msg.name) == rep155.joint_names("b1") and len(msg.position) == 24
+    assert list(msg.name) == rep155.joint_names("b1") and len(msg.position) == len(msg.name)
 
 
 def test_track_reports_bad_input(bag, tmp_path, capsys):

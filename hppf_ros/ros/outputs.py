@@ -15,11 +15,12 @@
 """Messages the tracker node publishes for one ``Estimate`` (all stamped with the image stamp).
 
 - ``/humans/bodies/<id>/joint_states`` sensor_msgs/JointState: names and values from
-  ``hppf_ros.rep155`` (REP-155 names with the ``_<id>`` suffix; rad, and m for the root).
+  ``hppf_ros.rep155`` (REP-155 names with the ``_<id>`` suffix; angles in rad about the
+  human_description URDF's axes; the root travels as the ``body_<id>`` transform).
 - ``~/joints`` geometry_msgs/PoseArray: the 15 joints (``hppf_ros.joints.JOINT_NAMES``
   order, m, world frame), the shape of ``/ground_truth/joints``.
 - ``~/body_pose`` geometry_msgs/TransformStamped world -> ``body_<id>``: origin at the
-  pelvis (mid-hips), x forward, z up (REP-155's body root; stands in for TF).
+  pelvis (mid-hips), x forward, z up (REP-155's body root, as on ``/tf``).
 - ``~/markers`` visualization_msgs/MarkerArray in the world frame, stable ``(ns, id)`` so
   viewers replace rather than pile up: ns ``<id>/joints`` id 0 SPHERE_LIST, ns
   ``<id>/bones`` id 0 LINE_LIST, ns ``<id>/parts`` ids 0..9 CYLINDER (one per body part,
@@ -57,8 +58,8 @@ from hppf_ros.data.messages import (
 )
 from hppf_ros.joints import BONES, LEFT_JOINTS, RIGHT_JOINTS
 from hppf_ros.model.kinematics import BodyPose
-from hppf_ros.model.params import PARAM_INDEX
 from hppf_ros.model.shape import N_PARTS, BodyShape
+from hppf_ros.ros.rep155_outputs import body_transform
 
 MARKER_LIFETIME_S = 0.5
 JOINT_DIAMETER_M = 0.05
@@ -67,11 +68,6 @@ _CENTRE_RGB = (0.2, 0.4, 1.0)
 _LEFT_RGB = (0.1, 0.9, 0.2)
 _RIGHT_RGB = (1.0, 0.2, 0.2)
 _PART_RGB = (1.0, 0.8, 0.1)
-
-
-def body_frame_id(body_id: str) -> str:
-    """``body_<id>``: REP-155's body root frame."""
-    return f"body_{body_id}"
 
 
 def marker_namespaces(body_id: str) -> dict[str, str]:
@@ -98,18 +94,13 @@ def joints_pose_array(joints15: np.ndarray, stamp_ns: int, frame_id: str) -> Pos
 
 def body_pose(params: np.ndarray, stamp_ns: int, world_frame: str,
               body_id: str) -> TransformStamped:
-    """``~/body_pose``: world -> ``body_<id>`` at the pelvis, turned by the body yaw."""
-    yaw = float(params[PARAM_INDEX["body_yaw"]])
-    root = [float(params[PARAM_INDEX[k]]) for k in ("root_x", "root_y", "root_z")]
-    return fill_message(TransformStamped(), {
-        "header": header_fields(stamp_ns, world_frame),
-        "child_frame_id": body_frame_id(body_id),
-        "transform": {
-            "translation": dict(zip("xyz", root, strict=True)),
-            "rotation": {"x": 0.0, "y": 0.0, "z": float(np.sin(yaw / 2)),
-                         "w": float(np.cos(yaw / 2))},
-        },
-    })
+    """``~/body_pose``: world -> ``body_<id>``, the same transform as ``/tf`` carries.
+
+    REP-155's body root (mid-hips, x forward, z up) as
+    :func:`hppf_ros.ros.rep155_outputs.body_transform` builds it, so the pose, ``/tf`` and
+    the joint states (angles about the URDF's axes from that root) agree.
+    """
+    return body_transform(params, stamp_ns, world_frame, body_id)
 
 
 def _rgba(rgb: Sequence[float], alpha: float = 1.0) -> dict[str, float]:
