@@ -47,7 +47,6 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +54,7 @@ import numpy as np
 
 from hppf_ros.errors import HppfError
 from hppf_ros.evaluate.scores import score
+from hppf_ros.ros import dds
 
 SUBJECT, ACTION, TRIAL = "S2", "Combo", 1
 NODE_NAME = "hppf_tracker"
@@ -95,30 +95,17 @@ def console_script(name: str) -> list[str]:
     return [str(path)]
 
 
-def fastdds_profile() -> Path:
-    """The shipped Fast DDS profile with a 32 MB shared-memory segment.
-
-    Fast DDS's default segment (512 KB) cannot hold one 656x490 rgb8 image (964 KB), so
-    images fall back to fragmented UDP, where a lost fragment waits for the next heartbeat:
-    measured here 0.25 frames per second through the node with the default, 9.4 with this
-    profile (4 cameras, lockstep, 200 particles). Installed for ROS users too, as
-    ``share/hppf_ros/config/fastdds_profile.xml``.
-    """
-    return Path(str(resources.files("hppf_ros") / "resources" / "fastdds_profile.xml"))
-
-
 def _ros_environment() -> dict[str, str]:
-    """Loopback-only DDS with big-image transport; the caller's settings win.
+    """Loopback-only DDS for the demo's processes; the caller's settings win.
 
-    The caller's ``ROS_DOMAIN_ID`` is kept (pytest sets its own per session); without a
-    ``FASTDDS_DEFAULT_PROFILES_FILE`` of the caller's, :func:`fastdds_profile` is used.
+    The caller's ``ROS_DOMAIN_ID`` is kept (pytest sets its own per session). No Fast DDS
+    profile is set here: the node and the player choose their transport themselves
+    (:mod:`hppf_ros.ros.dds`), exactly as when a user starts them.
     """
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     env.setdefault("PYTHONUNBUFFERED", "1")
-    if "FASTDDS_DEFAULT_PROFILES_FILE" not in env:
-        env["FASTDDS_DEFAULT_PROFILES_FILE"] = str(fastdds_profile())
     return env
 
 
@@ -174,13 +161,15 @@ def replay(bag: Path, cameras: list[str], snapshot_stamp: int, stamps: list[int]
 
     params = node_parameters(cameras, bag.parent / "tracker_node.yaml")
     env = _ros_environment()
-    # the recorder's rclpy context (this process) must use the same transport settings;
-    # they are restored once it is created (the profile file is temporary)
-    keys = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION",
-            "FASTDDS_DEFAULT_PROFILES_FILE")
+    # the recorder's rclpy context (this process) receives overlay images, so it chooses its
+    # transport as the node does; the settings are restored once it is created (Fast DDS
+    # read them then), so children started later make their own choice
+    keys = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION", dds.PROFILE_VARIABLE,
+            dds.SHIPPED_MARK)
     saved = {k: os.environ.get(k) for k in keys}
-    os.environ.update({k: env[k] for k in keys})
+    os.environ.update({k: env[k] for k in keys[:2]})
     try:
+        log(f"recorder: {dds.configure_dds()}")
         recorder = ResultRecorder(NODE_NAME, cameras, [snapshot_stamp]).start()
     finally:
         for k, v in saved.items():

@@ -1,7 +1,8 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!-- Fast DDS: a 32 MB shared-memory segment so 656x490 images travel whole between local
-     processes (the default 512 KB segment fragments them over UDP: 0.25 fps measured).
-     Use: export FASTDDS_DEFAULT_PROFILES_FILE=<this file> -->
+     processes (with the default 512 KB segment they do not get through: README "DDS").
+     tracker_node and bag_player apply it to themselves when no user profile is set
+     (hppf_ros.ros.dds); for other processes: export FASTDDS_DEFAULT_PROFILES_FILE=<this file> -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
     <transport_descriptor>
