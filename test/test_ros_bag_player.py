@@ -12,14 +12,28 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""bag_player as a real process: lockstep, extrinsics relay, /clock, selection, bad bags."""
+"""bag_player as a real process: lockstep, extrinsics relay, /clock, selection, bad bags,
+a damaged bag replayed into the real tracker node."""
 
+import re
+import shutil
 import time
 
 import numpy as np
 import pytest
+import yaml
 from geometry_msgs.msg import PoseArray, TransformStamped
-from ros_testing import Probe, Process, make_synthetic_bag, player_command, stamp_ns
+from mcap.reader import make_reader
+from mcap.records import Chunk, Message
+from mcap.stream_reader import StreamReader, breakup_chunk
+from ros_testing import (
+    Probe,
+    Process,
+    make_synthetic_bag,
+    node_command,
+    player_command,
+    stamp_ns,
+)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
 
@@ -152,3 +166,78 @@ def test_unreadable_ros_params_file_fails_with_one_line(bag, tmp_path):
     lines = player.output().strip().splitlines()
     assert len(lines) == 1, lines
     assert lines[0].startswith("bag_player: error: --ros-args: ") and "absent.yaml" in lines[0]
+
+
+def _damage_middle_chunk(bag, dest):
+    """A copy of ``bag`` with garbage over its middle chunk; that chunk's start and end bag
+    times and ``(topic, bag time)`` messages, by the mcap library's parse of the original."""
+    mcap = bag / f"{bag.name}.mcap"
+    with mcap.open("rb") as f:
+        channels = make_reader(f).get_summary().channels
+    chunks = []
+    for rec in StreamReader(str(mcap), emit_chunks=True).records:
+        if isinstance(rec, Chunk):
+            chunks.append((rec.message_start_time, rec.message_end_time,
+                           [(channels[m.channel_id].topic, m.log_time)
+                            for m in breakup_chunk(rec) if isinstance(m, Message)]))
+    with mcap.open("rb") as f:
+        offsets = sorted(c.chunk_start_offset for c in make_reader(f).get_summary()
+                         .chunk_indexes)
+    at = offsets[len(offsets) // 2]
+    damaged = dest / bag.name
+    shutil.copytree(bag, damaged)
+    with (damaged / mcap.name).open("r+b") as f:
+        f.seek(at + 5000)
+        f.write(np.random.default_rng(3).integers(0, 256, 5000, dtype=np.uint8).tobytes())
+    return damaged, chunks[len(chunks) // 2]
+
+
+def test_damaged_bag_replays_what_is_intact_into_the_tracker_node(tmp_path):
+    """Lockstep replay of a bag with one garbage-filled chunk, into the real node.
+
+    The player warns once, does not wait for the frame sets the damage cut short, and the
+    node answers every intact frame set (those ``BagReader.frame_sets`` still forms).
+    """
+    (tmp_path / "src").mkdir()
+    bag = make_synthetic_bag(tmp_path / "src", seconds=1.2)  # 24 sets in 3 chunks + 1
+    damaged, (lo, hi, held) = _damage_middle_chunk(bag, tmp_path)
+    held_topics = sorted({topic for topic, _ in held})
+    assert "/tf_static" not in held_topics and "/C1/image_raw" in held_topics
+    with BagReader(bag) as reader:
+        every = [fs.stamp_ns for fs in reader.frame_sets()]
+    with BagReader(damaged) as reader:
+        intact = [fs.stamp_ns for fs in reader.frame_sets()]
+        partial = {t for _topic, t, _ in reader.raw_messages(["/C1/image_raw", "/C2/image_raw"])
+                   if lo <= t <= hi}
+    assert len(every) == 24 and 0 < len(intact) < len(every) - 5
+    params = tmp_path / "params.yaml"
+    params.write_text(yaml.safe_dump({"hppf_tracker": {"ros__parameters": {
+        "particles": 40,
+        "qos_overrides": {f"/{c}/{t}": {"subscription": {"reliability": "reliable"}}
+                          for c in ("C1", "C2") for t in ("image_raw", "camera_info")}}}}))
+    probe = Probe("damaged_probe")
+    probe.subscribe(PoseArray, "/hppf_tracker/joints")
+    node = Process(node_command("--ros-args", "--params-file", str(params)),
+                   tmp_path / "node.log")
+    player = Process(player_command(str(damaged), "--lockstep", "--lockstep-timeout", "20",
+                                    "--linger", "0"), tmp_path / "player.log")
+    try:
+        assert player.wait(timeout=120) == 0, player.output() + node.output()
+        assert probe.wait_for(lambda m: len(m["/hppf_tracker/joints"]) >= len(intact),
+                              timeout=20), node.output()
+    finally:
+        player.stop()
+        assert node.stop() == 0, node.output()
+        probe.close()
+    assert [stamp_ns(j) for j in probe.got("/hppf_tracker/joints")] == intact
+    out = player.output()
+    warned = [line for line in out.splitlines() if "damaged region skipped" in line]
+    assert len(warned) == 1, out
+    assert str(damaged / "bag.mcap") in warned[0] and ", ".join(held_topics) in warned[0]
+    summary = re.search(r"(\d+) frame set\(s\) replayed, (\d+) lockstep timeout\(s\); "
+                        r"1 damaged region\(s\) skipped \(topics ([^)]*)\): (\d+) "
+                        r"message\(s\) skipped, (\d+) frame set\(s\) incomplete", out)
+    assert summary, out
+    assert summary.group(3).startswith(", ".join(held_topics) + ", ")
+    assert [int(summary.group(i)) for i in (1, 2, 4, 5)] == [
+        len(intact), 0, len(held), len(partial)]

@@ -45,6 +45,14 @@ Why not ``ros2 bag play``: rosbag2 has no pip wheel, and the bags' extrinsics li
   header stamp is at least the frame set's image stamp, or ``--lockstep-timeout`` passed
   (warning, then it goes on). So an evaluation run drops nothing however slow the tracker.
 
+The bag is read through ``BagReader``: each MCAP chunk is checked against its CRC as it is
+read, and a damaged chunk is one warning (bag, topics, time range, as the reader says it)
+and skipped, the rest replays. ``--lockstep`` does not wait for a frame set that may have
+lost a message to the damage (the tracker's synchroniser would never complete it); the
+end-of-play summary line names the damaged regions and counts the messages skipped (from
+the chunks' message indexes) and those frame sets. A bag without CRCs is said to be
+unverified, once.
+
 Exit code 0 at the end of the bag, and after SIGINT or SIGTERM (the replay stops between
 two messages, the bag is closed, the publishers destroyed before the context shuts down:
 ``hppf_ros.ros.shutdown``); 2 with a message naming the bag when it is missing, corrupt, or
@@ -57,6 +65,7 @@ import argparse
 import contextlib
 import dataclasses
 import importlib
+import logging
 import struct
 import sys
 import threading
@@ -147,12 +156,15 @@ class Group:
     """All messages that share one bag time, in bag order: ``(topic, raw CDR)``.
 
     ``image_stamps_ns`` are the stamps of its ``/<cam>/image_raw`` messages (not of other
-    Image topics such as ``/<cam>/background``, which no tracker answers).
+    Image topics such as ``/<cam>/background``, which no tracker answers). ``damaged``: a
+    damaged region of the bag may have held more of its messages (they were skipped), so
+    a tracker may never answer it.
     """
 
     time_ns: int
     messages: list[tuple[str, bytes]]
     image_stamps_ns: list[int]
+    damaged: bool = False
 
     @property
     def is_frame_set(self) -> bool:
@@ -161,94 +173,104 @@ class Group:
 
 
 class BagSource:
-    """The replayable content of one bag: topics, types, QoS and message groups."""
+    """The replayable content of one bag: topics, types, QoS and message groups.
+
+    Read through ``BagReader``, so MCAP chunks are checked against their CRCs: a damaged
+    region is warned once (by the reader's log) and skipped, and the rest replays.
+    """
 
     def __init__(self, path: str, topics: Sequence[str] | None = None,
                  exclude: Sequence[str] = (), skip_clock: bool = False) -> None:
-        from rosbags.rosbag2 import Reader
-        from rosbags.rosbag2.errors import ReaderError
+        from hppf_ros.data.bag.reader import BagReader
 
         self.path = path
+        self.reader = BagReader(path)  # BagError naming the bag when missing or corrupt
         try:
-            self._reader = Reader(path)
-            self._reader.open()
-        except (ReaderError, FileNotFoundError, OSError, ValueError) as err:
-            raise PlayerError(f"{path}: cannot open bag: {err}") from err
+            self._select(topics, exclude, skip_clock)
+        except BaseException:
+            self.reader.close()
+            raise
+
+    def _select(self, topics: Sequence[str] | None, exclude: Sequence[str],
+                skip_clock: bool) -> None:
+        recorded = {t: msgtype for t, (msgtype, _n) in self.reader.topics.items()}
         self.skipped: dict[str, str] = {}  # topic -> why it is not replayed
-        self.connections = []
+        self.types: dict[str, str] = {}  # replayed topic -> msgtype
         wanted = set(topics) if topics else None
-        for conn in self._reader.connections:
-            if wanted is not None and conn.topic not in wanted:
+        if wanted is not None and (missing := wanted - recorded.keys()):
+            raise PlayerError(f"{self.path}: no topic(s) {sorted(missing)} in the bag")
+        for topic, msgtype in recorded.items():
+            if wanted is not None and topic not in wanted:
                 continue
-            if conn.topic in exclude or (skip_clock and conn.topic == CLOCK_TOPIC):
+            if topic in exclude or (skip_clock and topic == CLOCK_TOPIC):
                 continue
-            if conn.topic != tp.TF_STATIC and message_class(conn.msgtype) is None:
-                self.skipped[conn.topic] = f"type {conn.msgtype} is not importable"
+            if topic != tp.TF_STATIC and message_class(msgtype) is None:
+                self.skipped[topic] = f"type {msgtype} is not importable"
                 continue
-            self.connections.append(conn)
-        if wanted is not None:
-            missing = wanted - {c.topic for c in self._reader.connections}
-            if missing:
-                raise PlayerError(f"{path}: no topic(s) {sorted(missing)} in the bag")
+            self.types[topic] = msgtype
         self.static_transforms: dict[str, Any] = {}
-        tf_conns = [c for c in self.connections if c.topic == tp.TF_STATIC]
-        if tf_conns:
-            raws = [bytes(raw) for _c, _t, raw in self._messages(tf_conns)]
+        if tp.TF_STATIC in self.types:
+            raws = [bytes(raw) for _t, _ns, raw in self.reader.raw_messages([tp.TF_STATIC])]
             try:
                 self.static_transforms = merged_static_transforms(raws)
             except Exception as err:  # noqa: BLE001 - rosbags raises several types
-                raise PlayerError(f"{path}: {tp.TF_STATIC}: cannot decode ({err})") from err
+                raise PlayerError(f"{self.path}: {tp.TF_STATIC}: cannot decode ({err})"
+                                  ) from err
             if message_class(tp.TF_MESSAGE_TYPE) is None:
                 self.skipped[tp.TF_STATIC] = (f"type {tp.TF_MESSAGE_TYPE} is not importable; "
                                               f"relayed as /<cam>{EXTRINSICS_SUFFIX}")
-                self.connections = [c for c in self.connections if c.topic != tp.TF_STATIC]
-        if not self.connections and not self.static_transforms:
-            raise PlayerError(f"{path}: nothing to replay (skipped: {self.skipped})")
+                del self.types[tp.TF_STATIC]
+        if not self.types and not self.static_transforms:
+            raise PlayerError(f"{self.path}: nothing to replay (skipped: {self.skipped})")
 
     @property
     def start_time_ns(self) -> int:
         """Bag time of the first message."""
-        return int(self._reader.start_time)
+        return self.reader.start_time_ns
+
+    @property
+    def streamed_topics(self) -> list[str]:
+        """The topics ``groups`` replays (``/tf_static`` went out before, merged)."""
+        return [t for t in self.types if t != tp.TF_STATIC]
 
     def topic_types(self) -> dict[str, tuple[str, list[Any]]]:
         """``{topic: (msgtype, recorded QoS profiles)}`` of the replayed topics."""
-        out: dict[str, tuple[str, list[Any]]] = {}
-        for conn in self.connections:
-            profiles = list(getattr(conn.ext, "offered_qos_profiles", []) or [])
-            prev = out.get(conn.topic)
-            out[conn.topic] = (conn.msgtype, (prev[1] if prev else []) + profiles)
-        return out
-
-    def _messages(self, conns: Sequence[Any], start: int | None = None
-                  ) -> Iterator[tuple[Any, int, bytes]]:
-        try:
-            yield from self._reader.messages(connections=conns, start=start)
-        except Exception as err:  # noqa: BLE001 - a truncated file raises storage errors
-            raise PlayerError(f"{self.path}: cannot read messages: {err}") from err
+        return {t: (msgtype, self.reader.offered_qos(t)) for t, msgtype in self.types.items()}
 
     def groups(self, start_offset_ns: int = 0) -> Iterator[Group]:
-        """Message groups from ``start + start_offset_ns`` on, one per distinct bag time."""
-        conns = [c for c in self.connections if c.topic != tp.TF_STATIC]
-        if not conns:
+        """Message groups from ``start + start_offset_ns`` on, one per distinct bag time.
+
+        A group is marked ``damaged`` when a damaged region of the replayed topics covers
+        its time or its image stamps (the reader knows every such region by the time the
+        next group's first message is drawn).
+        """
+        streamed = self.streamed_topics
+        if not streamed:
             return
         start = self.start_time_ns + max(0, start_offset_ns)
         current: Group | None = None
-        for conn, t_ns, raw in self._messages(conns, start=start):
+
+        def finished(group: Group) -> Group:
+            group.damaged = self.reader.damaged_at(
+                (group.time_ns, *group.image_stamps_ns), streamed)
+            return group
+
+        for topic, t_ns, raw in self.reader.raw_messages(streamed, start_ns=start):
             if current is not None and t_ns != current.time_ns:
-                yield current
+                yield finished(current)
                 current = None
             if current is None:
-                current = Group(int(t_ns), [], [])
+                current = Group(t_ns, [], [])
             data = bytes(raw)
-            current.messages.append((conn.topic, data))
-            if conn.msgtype == tp.IMAGE_TYPE and tp.camera_of_image_topic(conn.topic):
+            current.messages.append((topic, data))
+            if self.types[topic] == tp.IMAGE_TYPE and tp.camera_of_image_topic(topic):
                 current.image_stamps_ns.append(cdr_header_stamp_ns(data))
         if current is not None:
-            yield current
+            yield finished(current)
 
     def close(self) -> None:
         """Close the bag."""
-        self._reader.close()
+        self.reader.close()
 
 
 class PlaybackClock:
@@ -393,6 +415,10 @@ class BagPlayer:
                                           qos.OUTPUT_QOS)
         self.frame_sets_published = 0
         self.lockstep_timeouts = 0
+        #: frame sets published without some of their messages (damaged regions)
+        self.frame_sets_damaged = 0
+        #: messages of the replayed topics skipped in damaged regions (None: unknown)
+        self.messages_lost: int | None = 0
 
     def _publish_clock(self) -> None:
         from rosgraph_msgs.msg import Clock
@@ -466,18 +492,27 @@ class BagPlayer:
         # A new pass replays the same stamps: answers of the last pass must not count.
         with self._answered:
             self._latest_answer_ns = None
+        last_ns = None
         with contextlib.closing(self.source.groups(offset_ns)) as groups:
             for group in groups:
                 if self.stop.sleep(self.clock.wall_delay_s(group.time_ns)):
                     break
                 self._play_group(group)
+                last_ns = group.time_ns
         self.clock.pause()  # /clock stays at the last message's time after the end
+        if last_ns is not None:
+            lost = self.source.reader.lost_messages(
+                self.source.streamed_topics, self.source.start_time_ns + offset_ns, last_ns)
+            self.messages_lost = (None if lost is None or self.messages_lost is None
+                                  else self.messages_lost + lost)
 
     def _play_group(self, group: Group) -> None:
         for topic, raw in group.messages:
             self.publishers[topic].publish(raw)
         self._wait_for_acks({t for t, _ in group.messages} & self._latched)
-        if group.is_frame_set:
+        if group.is_frame_set and group.damaged:
+            self.frame_sets_damaged += 1  # the tracker may never answer it: not waited for
+        elif group.is_frame_set:
             self.frame_sets_published += 1
             if self.args.lockstep:
                 self.clock.pause()
@@ -490,6 +525,17 @@ class BagPlayer:
                         f"within {self.args.lockstep_timeout:g} s; going on")
                 self.clock.resume()
 
+    def _damage_summary(self) -> str:
+        """``; N damaged region(s) skipped (...): M message(s) skipped, ...`` or ``""``."""
+        reader = self.source.reader
+        regions = reader.damage.regions
+        if not regions:
+            return ""
+        lost = "an unknown number of" if self.messages_lost is None else self.messages_lost
+        return (f"; {len(regions)} damaged region(s) skipped "
+                f"({'; '.join(reader.describe(r) for r in regions)}): {lost} message(s) "
+                f"skipped, {self.frame_sets_damaged} frame set(s) incomplete (not waited for)")
+
     def play(self) -> None:
         """``--delay``, then one pass (or passes until stopped with ``--loop``)."""
         if self.args.lockstep:
@@ -500,13 +546,35 @@ class BagPlayer:
                 break
         self.log.info(f"{self.source.path}: {self.frame_sets_published} frame set(s) "
                       f"replayed, {self.lockstep_timeouts} lockstep timeout(s)"
+                      + self._damage_summary()
                       + (f"; stopped by {self.stop.reason}" if self.stop.requested else ""))
         self.stop.sleep(self.args.linger)  # reliable and latched data reach slow joiners
+
+
+class _ReaderLog(logging.Handler):
+    """The bag reader's log lines (damage, unverified bags) as ``bag_player: warning: ...``.
+
+    They come before the node exists (``/tf_static`` is read first), so they go straight
+    to stderr like the player's other early messages.
+    """
+
+    def emit(self, record: logging.LogRecord) -> None:
+        print(f"bag_player: {record.levelname.lower()}: {record.getMessage()}",
+              file=sys.stderr, flush=True)
+
+
+def _show_reader_log() -> None:
+    reader_log = logging.getLogger("hppf_ros.data.bag")
+    if not any(isinstance(h, _ReaderLog) for h in reader_log.handlers):
+        reader_log.addHandler(_ReaderLog(logging.INFO))
+    reader_log.setLevel(logging.INFO)
+    reader_log.propagate = False
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Console entry point ``bag_player``: 0 at the end or on SIGINT/SIGTERM, 2 on a bad bag."""
     argv = list(sys.argv if argv is None else argv)
+    _show_reader_log()
     try:
         args = _parse_args(program_args(argv)[1:])
         source = BagSource(args.bag, args.topics, args.exclude_topics,
