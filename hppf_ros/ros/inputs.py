@@ -173,7 +173,6 @@ def error_kind(err: MessageError) -> str:
     return f"{leaf}.{err.field.split('.')[0].split('[')[0]}"
 
 
-
 # ------------------------------------------------------------------ camera topics
 
 #: Transports a camera's images can arrive by (``transport.<cam>``).
@@ -375,14 +374,18 @@ class FrameAssembler:
         self.source[camera] = source
         return True
 
-    def extrinsics_from_transform(self, msg: Any, topic: str, source: str) -> str | None:
+    def extrinsics_from_transform(self, msg: Any, topic: str, source: str,
+                                  camera: str | None = None) -> str | None:
         """Take a TransformStamped world -> ``<cam>_optical_frame``; returns the camera.
 
-        Transforms to frames that are not one of our cameras' optical frames return None;
-        a wrong parent frame or a bad rotation is a ``MessageError``.
+        With ``camera`` (the camera whose ``<ns>/extrinsics`` carried it) the child frame
+        may be any name, as a driver calls its optical frame; without, transforms to frames
+        that are not one of our cameras' optical frames return None. A wrong parent frame
+        or a bad rotation is a ``MessageError``.
         """
         child = str(msg.child_frame_id)
-        camera = next((c for c in self.cameras if optical_frame_id(c) == child), None)
+        if camera is None:
+            camera = next((c for c in self.cameras if optical_frame_id(c) == child), None)
         if camera is None:
             return None
         parent = str(msg.header.frame_id)

@@ -273,7 +273,7 @@ class TrackerNode(Node):
                 qos.SENSOR_QOS, qos_overriding_options=overrides)
             self.create_subscription(
                 TransformStamped, cam.extrinsics_topic,
-                lambda m, cam=cam: self._on_extrinsics(m, cam.extrinsics_topic),
+                lambda m, cam=cam: self._on_extrinsics(m, cam),
                 qos.LATCHED_QOS)
             self._overlay_pubs[name] = self.create_publisher(Image, f"~/overlay/{name}",
                                                              qos.OUTPUT_QOS)
@@ -363,16 +363,12 @@ class TrackerNode(Node):
             return
         self._slot.put((frame_set, time.monotonic()))
 
-    def _on_extrinsics(self, msg: Any, topic: str) -> None:
+    def _on_extrinsics(self, msg: Any, cam: CameraInput) -> None:
+        topic = self.resolve_topic_name(cam.extrinsics_topic)
         try:
-            camera = self.assembler.extrinsics_from_transform(msg, topic, topic)
+            self.assembler.extrinsics_from_transform(msg, topic, topic, camera=cam.name)
         except MessageError as err:
             self.warn(f"extrinsics.{topic}", str(err))
-            return
-        if camera is None:
-            self.warn(f"extrinsics.{topic}", f"{topic}: field 'child_frame_id' is "
-                      f"{msg.child_frame_id!r}, expected one of "
-                      f"{[optical_frame_id(c) for c in self.cameras]}")
 
     def _on_tf(self, msg: Any, topic: str, static: bool) -> None:
         """Every transform joins the tree (cameras may be configured after it arrived)."""
