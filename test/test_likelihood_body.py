@@ -261,9 +261,9 @@ def test_bad_input_is_named(scene):
     L = BodyLikelihood(SHAPE, scene.cameras)
     with pytest.raises(LikelihoodError, match="set_observations"):
         L.log_partition(true_pose()[None], "torso")
-    with pytest.raises(LikelihoodError, match="expected 4 observations"):
-        L.set_observations(scene.observations[:3])
-    with pytest.raises(LikelihoodError, match="camera 'C2' where camera 'C1'"):
+    L.set_observations(scene.observations[:3])      # a camera that stopped: left out
+    assert L.active == ("C1", "C2", "C3")
+    with pytest.raises(LikelihoodError, match="camera 'C1' out of order"):
         L.set_observations(scene.observations[1:] + scene.observations[:1])
     L.set_observations(scene.observations)
     with pytest.raises(LikelihoodError, match="set_reference_colours"):

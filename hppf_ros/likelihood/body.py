@@ -23,6 +23,11 @@ Shared work. The partitions of one level are evaluated on the same particles, so
 forward kinematics and the part footprints of the last particle array are cached (keyed by
 its contents) and reused by the next call.
 
+Camera subsets. ``set_observations`` may leave cameras out (a camera that stopped or lags):
+until they return, every likelihood sums over the observed cameras only (their geometry,
+maps and reference colours are selected, nothing is rebuilt), so ``log_global / C``
+stays a per-camera quantity whatever ``C`` is.
+
 Likelihoods are combined in log space (products over parts and cameras become sums) and
 returned as float64; ``log_partition`` / ``log_parts`` / ``log_global`` give the logs,
 which a filter should prefer for normalising weights.
@@ -173,7 +178,8 @@ class BodyLikelihood:
 
     ``shape``: the subject's body; ``cameras``: the calibrated views, in the order of the
     observations; ``config``: ``likelihood.*``; ``model``: ``model.*`` (measurement point
-    counts).
+    counts). ``active`` names the cameras of the last observations (all of them until a
+    frame arrives without some).
     """
 
     def __init__(self, shape: BodyShape, cameras: Sequence[Camera],
@@ -204,7 +210,9 @@ class BodyLikelihood:
         self._local = np.concatenate([pts.interior, pts.outline], axis=1
                                      ).transpose(0, 2, 1).astype(dt).copy()
         self._normals = pts.outline_normals.transpose(0, 2, 1).astype(dt).copy()
-        self._centres = [cam.centre.astype(dt) for cam in self.cameras]
+        self._all_centres = [cam.centre.astype(dt) for cam in self.cameras]
+        self._index = {cam.name: i for i, cam in enumerate(self.cameras)}
+        self._select(tuple(range(len(self.cameras))))
         self._maps: list[_Maps] | None = None
         self._reference: np.ndarray | None = None     # (C, 10, bins)
         self._reference_ok: np.ndarray | None = None  # (C, 10)
@@ -213,16 +221,46 @@ class BodyLikelihood:
         self.timing = StageTimer()
 
     # -- per frame ------------------------------------------------------------------------
+    @property
+    def active(self) -> tuple[str, ...]:
+        """Names of the cameras the likelihood currently weighs, in camera order."""
+        return tuple(cam.name for cam in self._cams)
+
+    def _select(self, indices: tuple[int, ...]) -> None:
+        """Weigh only the cameras ``indices`` (of ``cameras``) from now on."""
+        self._active = indices
+        self._cams = tuple(self.cameras[i] for i in indices)
+        self._centres = [self._all_centres[i] for i in indices]
+        self._geometry = None  # footprints are per camera
+
+    def _active_indices(self, observations: Sequence[Observation]) -> tuple[int, ...]:
+        """Indices of the observed cameras; a camera out of order or unknown is an error."""
+        names = [c.name for c in self.cameras]
+        if not observations:
+            raise LikelihoodError(f"no observations (cameras {names})")
+        indices = []
+        for obs in observations:
+            i = self._index.get(obs.camera)
+            if i is None:
+                raise LikelihoodError(f"observation of camera {obs.camera!r}, which is not one "
+                                      f"of the likelihood's cameras {names}")
+            if indices and i <= indices[-1]:
+                raise LikelihoodError(f"observation of camera {obs.camera!r} out of order "
+                                      f"(observations must follow the camera order {names})")
+            indices.append(i)
+        return tuple(indices)
+
     def set_observations(self, observations: Sequence[Observation]) -> None:
-        """Use this frame's observations (one per camera, in camera order)."""
-        if len(observations) != len(self.cameras):
-            raise LikelihoodError(f"expected {len(self.cameras)} observations (cameras "
-                                  f"{[c.name for c in self.cameras]}), got {len(observations)}")
+        """Use this frame's observations: one per camera, in camera order, some may be absent.
+
+        A camera without an observation (it stopped or lags) is left out of every
+        likelihood until an observation of it comes again.
+        """
+        indices = self._active_indices(observations)
+        if indices != self._active:
+            self._select(indices)
         maps = []
-        for cam, obs in zip(self.cameras, observations, strict=True):
-            if obs.camera != cam.name:
-                raise LikelihoodError(f"observation of camera {obs.camera!r} where camera "
-                                      f"{cam.name!r} was expected (same order as the cameras)")
+        for cam, obs in zip(self._cams, observations, strict=True):
             if obs.shape != (cam.height, cam.width):
                 raise LikelihoodError(f"camera {cam.name}: observation is {obs.shape} (H, W), "
                                       f"the camera is {(cam.height, cam.width)}")
@@ -265,8 +303,23 @@ class BodyLikelihood:
             counted = visible[c] & inside
             refs.append(histograms(labels, m.n_bins, counted)[0])
             ok.append(counted[0].mean(-1) >= MIN_REFERENCE_VISIBILITY)
-        self._reference = np.stack(refs)
-        self._reference_ok = np.stack(ok)
+        if len(self._cams) == len(self.cameras):
+            self._reference = np.stack(refs)
+            self._reference_ok = np.stack(ok)
+            return
+        # Cameras not observed now get no reference: their colour cue stays off.
+        self._reference = np.zeros((len(self.cameras),) + refs[0].shape, refs[0].dtype)
+        self._reference_ok = np.zeros((len(self.cameras), N_PARTS), bool)
+        self._reference[list(self._active)] = refs
+        self._reference_ok[list(self._active)] = ok
+
+    def _references(self) -> tuple[np.ndarray, np.ndarray]:
+        """Reference histograms ``(C, 10, bins)`` and flags ``(C, 10)`` of the active cameras."""
+        assert self._reference is not None and self._reference_ok is not None
+        if len(self._active) == len(self.cameras):
+            return self._reference, self._reference_ok
+        idx = list(self._active)
+        return self._reference[idx], self._reference_ok[idx]
 
     @property
     def has_reference_colours(self) -> bool:
@@ -314,7 +367,11 @@ class BodyLikelihood:
         return CueTerms(relevance, match)
 
     def log_global(self, particles: np.ndarray) -> np.ndarray:
-        """``log G`` of whole particles ``(P,)``: ``-sum_cameras (miss / on) / scale``."""
+        """``log G`` of whole particles ``(P,)``: ``-sum_cameras (miss / on) / scale``.
+
+        The sum runs over the active cameras: divide by ``len(active)`` for a per-camera
+        value that does not change when a camera drops out.
+        """
         ratio = self.miss_ratios(particles)
         return -(ratio.sum(axis=0) / self.config.global_scale)
 
@@ -323,7 +380,7 @@ class BodyLikelihood:
         return np.exp(self.log_global(particles))
 
     def miss_ratios(self, particles: np.ndarray) -> np.ndarray:
-        """``count_miss / count_on`` per camera and particle, ``(C, P)`` float64."""
+        """``count_miss / count_on`` per active camera and particle, ``(C, P)`` float64."""
         cfg = self.config
         maps = self._require_maps()
         geo = self._geometry_of(self._check_particles(particles))
@@ -355,7 +412,7 @@ class BodyLikelihood:
             return geo
         with self.timing("geometry"):
             pose = forward_kinematics(particles.astype(self.dtype), self.shape)
-            fp = footprints(pose, self.shape, self.cameras)
+            fp = footprints(pose, self.shape, self._cams)
         self._geometry = _Geometry(np.array(particles, copy=True), pose, fp)
         return self._geometry
 
@@ -380,7 +437,7 @@ class BodyLikelihood:
             nrm += r1 * normals[:, 1]
             nrm += r2 * normals[:, 2]
             ring.append(nrm)
-        uv, valid = project_all(self.cameras, world)
+        uv, valid = project_all(self._cams, world)
         return _Points(
             uv=uv,
             valid=valid,
@@ -424,9 +481,10 @@ class BodyLikelihood:
                                          cfg.contour_tolerance)
                 terms["edge"] = edge_terms(np.stack(edge), visible[..., ni:], weight)
             if cfg.colour:
-                match = colour_match(np.stack(labels), vis_in, self._reference[:, None, ids],
+                reference, reference_ok = self._references()
+                match = colour_match(np.stack(labels), vis_in, reference[:, None, ids],
                                      maps[0].n_bins).astype(self.dtype)
-                r_c = r_s * self._reference_ok[:, None, ids]
+                r_c = r_s * reference_ok[:, None, ids]
                 terms["colour"] = (r_c, r_c * (1 - match))
         return terms
 
@@ -446,7 +504,7 @@ class BodyLikelihood:
         for cue, (r, miss) in terms.items():
             pen = miss
             if q > 0:
-                avail = (self._reference_ok[:, None, ids].astype(self.dtype)
+                avail = (self._references()[1][:, None, ids].astype(self.dtype)
                          if cue == "colour" else self.dtype.type(1))
                 pen = miss + q * np.maximum(avail - r, 0)
             total = pen if total is None else total + pen
