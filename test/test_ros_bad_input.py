@@ -99,6 +99,9 @@ def test_bad_input_is_skipped_counted_and_tracking_recovers(frame_sets, tmp_path
     c1_tf = transform_fields(c1, 0, "world", "C1_optical_frame")["transform"]
     params = {"hppf_tracker": {"ros__parameters": {
         "particles": 100, "cameras": list(CAMS), "body_id": "bad0",
+        # exact: the stamps here are identical, and the stopped-camera check below counts
+        # the C1-only stamps the exact policy gives up (approximate drops them from its queue)
+        "sync": {"mode": "exact"},
         "init": {"use_ground_truth": False},
         "initial_pose": [float(v) for v in fs0.ground_truth.ravel()],
         "diagnostics_period_s": 0.2, "warn_throttle_s": 0.0,
@@ -159,7 +162,7 @@ def test_bad_input_is_skipped_counted_and_tracking_recovers(frame_sets, tmp_path
 
         def encoding(cam, image, info):
             if cam == "C1":
-                image.encoding = "yuv422"
+                image.encoding = "32FC1"
 
         def step(cam, image, info):
             if cam == "C2":

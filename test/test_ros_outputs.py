@@ -186,11 +186,11 @@ def test_frame_assembler_builds_the_bag_readers_frame_set():
 
 
 @pytest.mark.parametrize("spoil, kind", [
-    (lambda im, info: setattr(im, "encoding", "yuv422"), "image_raw.encoding"),
+    (lambda im, info: setattr(im, "encoding", "32FC1"), "image_raw.encoding"),
     (lambda im, info: setattr(im, "step", 10), "image_raw.step"),
     (lambda im, info: setattr(info, "width", 200), "image_raw.width"),
     (lambda im, info: setattr(info, "k", [0.0] * 9), "camera_info.camera_info"),
-    (lambda im, info: setattr(info, "distortion_model", "equidistant"),
+    (lambda im, info: setattr(info, "distortion_model", "pinhole_spline"),
      "camera_info.camera_info"),
 ])
 def test_frame_assembler_names_the_bad_field(spoil, kind):
