@@ -62,10 +62,13 @@ the ``world -> body_<id>`` transform only.
 
 from __future__ import annotations
 
+import re
+import uuid
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from hppf_ros.errors import HppfError
 from hppf_ros.joints import JOINT_INDEX, N_JOINTS
 from hppf_ros.model.kinematics import _wrap_near, forward_kinematics, rot_x, rot_z
 from hppf_ros.model.params import N_PARAMS, PARAM_INDEX, check_params
@@ -83,6 +86,7 @@ JOINT_BASE_NAMES: tuple[str, ...] = (
     "r_y_hip", "r_p_hip", "r_r_hip", "r_knee",
 )
 N_JOINT_STATES = len(JOINT_BASE_NAMES)
+_BODY_ID = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 _COLUMN = {name: k for k, name in enumerate(JOINT_BASE_NAMES)}
 
 #: human_description's revolute joint limits (lower, upper) in rad (ros4hri
@@ -108,11 +112,27 @@ _MIRROR = np.diag([1.0, -1.0, 1.0])
 _GIMBAL = 1e-9
 
 
-def check_body_id(body_id: str) -> None:
-    """Refuse a body id that cannot be a name suffix or a topic-name token (ValueError)."""
-    if not body_id or any(c in body_id for c in " /"):
-        raise ValueError(f"body_id: expected a non-empty token without '/' or spaces, "
-                         f"got {body_id!r}")
+class BodyIdError(HppfError, ValueError):
+    """A body id that cannot be a ROS name token (the message says which rule it breaks)."""
+
+
+def new_body_id() -> str:
+    """A fresh body id: 5 hex digits of a uuid4 (not from the filter's random generator).
+
+    A ROS name token must not start with a digit, so ids starting with one are skipped.
+    """
+    while True:
+        token = uuid.uuid4().hex[:5]
+        if token[0].isalpha():
+            return token
+
+
+def check_body_id(body_id: str) -> str:
+    """``body_id`` if it can be a ROS name token (``/humans/bodies/<id>/...``, ``_<id>``)."""
+    if not _BODY_ID.match(body_id):
+        raise BodyIdError(f"body_id: {body_id!r} is not a ROS name token (a letter, then "
+                          f"letters, digits or '_')")
+    return body_id
 
 
 def joint_names(body_id: str) -> list[str]:

@@ -58,8 +58,6 @@ person); a ground-truth or given pose with the shape of the first initialisation
 from __future__ import annotations
 
 import dataclasses
-import re
-import uuid
 from collections import Counter
 from collections.abc import Callable
 from typing import Any
@@ -71,34 +69,15 @@ from hppf_ros.detect import Detection, Detector, DetectSettings
 from hppf_ros.errors import HppfError
 from hppf_ros.estimate import Estimate
 from hppf_ros.frame import FrameSet
+from hppf_ros.rep155 import check_body_id, new_body_id
 from hppf_ros.tracker import Tracker
 
 STATES = ("waiting", "searching", "tracking", "lost", "reacquiring")
 INIT_SOURCES = ("auto", "ground_truth", "pose", "detect")
-_BODY_ID = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 
 
 class SessionError(HppfError):
     """A session set up with values it cannot use (the message names the option)."""
-
-
-def new_body_id() -> str:
-    """A REP-155 body id: 5 hex digits of a uuid4 (not from the filter's random generator).
-
-    A ROS name token must not start with a digit, so ids starting with one are skipped.
-    """
-    while True:
-        token = uuid.uuid4().hex[:5]
-        if token[0].isalpha():
-            return token
-
-
-def check_body_id(body_id: str) -> str:
-    """``body_id`` if it can be a ROS name token (``/humans/bodies/<id>/...``)."""
-    if not _BODY_ID.match(body_id):
-        raise SessionError(f"body_id: {body_id!r} is not a ROS name token (a letter, then "
-                           f"letters, digits or '_')")
-    return body_id
 
 
 @dataclasses.dataclass

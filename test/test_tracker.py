@@ -35,6 +35,7 @@ from hppf_ros.data.humaneva import HumanEvaSequence
 from hppf_ros.data.synth.cache import default_sequence
 from hppf_ros.evaluate import error_3d
 from hppf_ros.frame import CameraView
+from hppf_ros.rep155 import BodyIdError
 from hppf_ros.session import SessionError, TrackSession
 from hppf_ros.tracker import Tracker, TrackerError
 
@@ -178,7 +179,7 @@ def test_without_a_pose_frame_sets_wait_and_are_counted(sequence):
     session.set_initial_pose(sequence.frame_set(frames[2]).ground_truth, "test pose")
     step = session.process(bare[2])
     assert step.event == "initialised" and step.source == "test pose"
-    with pytest.raises(SessionError, match="body_id"):
+    with pytest.raises(BodyIdError, match="body_id"):
         TrackSession(TrackerConfig(particles=10), body_id="9lives")
     with pytest.raises(SessionError, match="init source"):
         TrackSession(TrackerConfig(particles=10), init_source="guess")
