@@ -42,7 +42,6 @@ import sys
 import threading
 import time
 from collections.abc import Iterator, Sequence
-from pathlib import Path
 from typing import Any
 
 from hppf_ros.errors import HppfError
@@ -97,6 +96,8 @@ class ShutdownRequest:
 
     def __init__(self) -> None:
         self.reason: str | None = None
+        #: The DDS configuration in force (``hppf_ros.ros.dds``), logged by :class:`Spinner`.
+        self.dds = ""
         self._previous: dict[int, Any] = {}
 
     @property
@@ -172,6 +173,10 @@ class Spinner:
             self._stop.request(f"executor failed: {type(err).__name__}")
 
     def __enter__(self) -> Spinner:
+        # logged here, once the nodes exist, so that a start refused for a bad parameter
+        # stays the one line of refuse()
+        if self._stop.dds:
+            self.executor.get_nodes()[0].get_logger().info(self._stop.dds)
         self._thread.start()
         return self
 
@@ -192,17 +197,15 @@ def ros_session(args: Sequence[str]) -> Iterator[ShutdownRequest]:
     handlers go in before ``rclpy.init`` so a signal during start-up is not lost either.
     """
     import rclpy
-    from rclpy.logging import get_logger
     from rclpy.signals import SignalHandlerOptions
 
     from hppf_ros.ros.dds import configure_dds
 
     stop = ShutdownRequest().install()
     try:
-        dds = configure_dds()  # before rclpy.init: Fast DDS reads it at participant creation
+        stop.dds = configure_dds()  # before rclpy.init: Fast DDS reads it then
         with _ros_arguments():
             rclpy.init(args=list(args), signal_handler_options=SignalHandlerOptions.NO)
-        get_logger(Path(args[0]).stem if args else "hppf").info(dds)
         try:
             yield stop
         finally:
