@@ -95,6 +95,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--init", default=None,
                    help="auto | ground_truth | a .npy/.json initial pose: 15 joints (m) or 24 "
                         "parameters (default: ground_truth if the bag has it, else auto)")
+    p.add_argument("--sync", choices=("approximate", "exact"), default="approximate",
+                   help="how camera images are grouped: approximate stamps (free-running "
+                        "cameras, default) or exact stamps")
     p.add_argument("--seed", type=int, default=None, help="random seed (default 0)")
     p.add_argument("--frames", type=int, default=None, help="track only the first N frame sets")
     p.add_argument("--background", type=Path, default=None,
@@ -224,6 +227,31 @@ def summarise(result: Any, session: Any, extra: dict[str, Any]) -> dict[str, Any
     }
 
 
+def camera_outages(steps: list[Any], cameras: list[str]) -> dict[str, list[dict[str, int]]]:
+    """Per camera, the runs of consecutive frame sets formed without it (it stopped or lagged).
+
+    Each run: first and last stamp (ns) and frame, and its length in frame sets; a run that
+    ends before the last frame set is one the camera came back from.
+    """
+    out: dict[str, list[dict[str, int]]] = {}
+    for cam in cameras:
+        runs: list[dict[str, int]] = []
+        previous = -2
+        for i, step in enumerate(steps):
+            fs = step.frame_set
+            if cam in fs.camera_names:
+                continue
+            if i != previous + 1:
+                runs.append({"from_stamp_ns": fs.stamp_ns, "from_frame": fs.frame,
+                             "frame_sets": 0})
+            runs[-1].update(to_stamp_ns=fs.stamp_ns, to_frame=fs.frame)
+            runs[-1]["frame_sets"] += 1
+            previous = i
+        if runs:
+            out[cam] = runs
+    return out
+
+
 def _json_ready(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {str(k): _json_ready(v) for k, v in obj.items()}
@@ -328,10 +356,11 @@ def run(args: argparse.Namespace) -> int:
                                 else resolve_backgrounds(bag, args.background, cameras))
         for cam, frames in backgrounds.items():
             session.set_background(cam, frames)
-        n = bag.topics[image_topic(cameras[0])][1]
+        # A camera that stopped has fewer images: the longest stream counts the frame sets.
+        n = max(bag.topics[image_topic(c)][1] for c in cameras)
         n = n if args.frames is None else min(n, args.frames)
         bar = None if args.quiet else Progress(n, f"track {args.bag.name}")
-        frame_sets = itertools.islice(bag.frame_sets(cameras), n)
+        frame_sets = itertools.islice(bag.frame_sets(cameras, sync=args.sync), n)
         world = bag.custom_data.get("world_frame", WORLD_FRAME)
         with _maybe_writer(args, AtomicBagWriter) as writer:
             out = ResultBag(writer, args.body_id, world) if writer else None
@@ -362,9 +391,11 @@ def run(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
         damage = bag.damage
+    outages = camera_outages(result.steps, cameras)
     summary = summarise(result, session, {
         "bag": str(args.bag), "algorithm": cfg.algorithm, "particles": cfg.particles,
-        "seed": cfg.seed, "cameras": cameras,
+        "seed": cfg.seed, "cameras": cameras, "sync": args.sync,
+        "missing_cameras": outages,
         "background": "recorded" if backgrounds else "adaptive",
         "background_sources": {c: sources.get(c, "adaptive") for c in cameras},
         "wall_seconds": result.seconds,
@@ -379,7 +410,10 @@ def run(args: argparse.Namespace) -> int:
           f"{_fmt(summary['mean_timings_ms'].get('total'))} ms/frame, "
           f"{summary['tracker_lost_frames']} frames lost"
           + (f"; {damage.frame_sets_skipped} frame sets skipped in {len(damage.regions)} "
-             f"damaged region(s) of {args.bag}" if damage.regions else ""))
+             f"damaged region(s) of {args.bag}" if damage.regions else "")
+          + "".join(f"; camera {cam} missing from {sum(r['frame_sets'] for r in runs)} frame "
+                    f"sets ({len(runs)} outage(s)), tracked with the others"
+                    for cam, runs in outages.items()))
     return 0
 
 

@@ -105,6 +105,15 @@ class _McapConnection:
     id: int
 
 
+#: ``frame_sets`` synchronisation policies: approximate (the default) and exact stamps.
+SYNC_POLICIES = ("approximate", "exact")
+#: Messages per camera the synchroniser may hold (sets span far fewer frames).
+SYNC_QUEUE_SIZE = 10
+#: Frame intervals the other cameras must be ahead before a camera is left out.
+OFFLINE_TIMEOUT_FRAMES = 2.5
+#: The end-of-bag marker fed to every camera to publish the last sets.
+_END = object()
+
 #: rosbags' start time of a bag without messages (and end time 0).
 _NO_MESSAGES_NS = 2**63 - 1
 
@@ -530,84 +539,163 @@ class BagReader:
         return tp.stamp_frame(stamp_ns, int(self.custom_data["stamp_epoch_ns"]),
                              int(self.custom_data.get("frame_rate_hz", tp.HUMANEVA_FRAME_RATE_HZ)))
 
-    def frame_sets(self, cameras: Sequence[str] | None = None) -> Iterator[FrameSet]:
-        """Every complete frame set of the named cameras (default all), in stamp order.
+    def frame_sets(self, cameras: Sequence[str] | None = None, sync: str = "approximate"
+                   ) -> Iterator[FrameSet]:
+        """Frame sets of the named cameras (default all), in stamp order.
 
         Views follow the order of ``cameras``; images are ``(H, W, 3)`` uint8 RGB copies.
+        ``sync``: ``approximate`` (default: free-running cameras whose stamps differ by a few
+        ms) or ``exact`` (equal header stamps), the node's policies
+        (``hppf_ros.ros.sync``, ROS-free) behind its ``CameraSynchronizer``: a set's stamp is
+        the reference (first delivering) camera's, and a camera that stopped or lags is left
+        out of the sets once the others are a frame interval ahead of it (while two cameras
+        deliver), then taken back with its next image. ``missing_views`` counts, per
+        camera, the frame sets formed without it.
         """
+        from hppf_ros.ros.sync import (
+            ABSENT,
+            ApproximateTimeSynchronizer,
+            CameraSynchronizer,
+            ExactTimeSynchronizer,
+            SyncedSet,
+        )
+
+        if sync not in SYNC_POLICIES:
+            raise BagError(f"{self.path}: sync {sync!r} is not one of {', '.join(SYNC_POLICIES)}")
         names = self._select(cameras)
         poses = {n: self._camera_pose(n) for n in names}
         joint_order = self._joint_order()
-        image_topics = {tp.image_topic(n): n for n in names}
+        image_topics = {tp.image_topic(n): i for i, n in enumerate(names)}
         info_topics = {tp.camera_info_topic(n): n for n in names}
         topics = [*image_topics, *info_topics, tp.GROUND_TRUTH_JOINTS]
-        pending: dict[int, _Pending] = {}
+        wanted = set(topics)
+        infos: dict[str, dict[int, Any]] = {n: {} for n in names}
         latest_info: dict[str, Any] = {}
+        ground_truth: dict[int, Any] = {}
         camera_cache: dict[str, tuple[tuple, Camera]] = {}
+        ready: list[SyncedSet] = []
+        seen: set[int] = set()
+        unused: list[dict[int, int]] = [{} for _ in names]  # per camera: stamp -> bag time
         self.dropped_frame_sets = 0
         self.damage.frame_sets_skipped = 0
-        wanted = set(topics)
-        seen: set[int] = set()
+        self.missing_views = dict.fromkeys(names, 0)
 
-        def damaged(stamp: int, p: _Pending) -> bool:
-            return self._damaged_frame_set(stamp, p.times, wanted)
+        def policy(n_inputs: int, callback: Any) -> Any:
+            if sync == "exact":
+                return ExactTimeSynchronizer(n_inputs, SYNC_QUEUE_SIZE, callback)
+            return ApproximateTimeSynchronizer(n_inputs, SYNC_QUEUE_SIZE, callback)
 
-        def discard(stamp: int, p: _Pending) -> None:
-            if damaged(stamp, p):
-                self.damage.frame_sets_skipped += 1
-            else:
-                self.dropped_frame_sets += 1
+        # Offline the whole stream is there and bag time stands in for arrival time: a
+        # camera is left out once later sets of the others exist (OFFLINE_TIMEOUT_FRAMES
+        # intervals ahead: one interval is the normal lead within one bag time, plus
+        # jitter); the sets it missed in the meantime are formed from the others then.
+        synchroniser = CameraSynchronizer(len(names), policy, ready.append,
+                                          inputs_per_camera=1,
+                                          timeout_frames=OFFLINE_TIMEOUT_FRAMES,
+                                          min_timeout_s=0.0)
 
-        def complete(p: _Pending) -> bool:
-            return all(n in p.images and (n in p.infos or n in latest_info) for n in names)
+        def info_of(n: str, stamp: int) -> Any:
+            info = infos[n].get(stamp) or latest_info.get(n)
+            if info is None:
+                raise BagError(f"{self.path}: no {tp.camera_info_topic(n)} message before "
+                               f"its image stamped {stamp}")
+            return info
 
-        def emit(stamp: int, p: _Pending) -> FrameSet:
+        def real(m: Any) -> bool:
+            return m is not ABSENT and m is not _END
+
+        def emit(synced: SyncedSet) -> FrameSet:
+            stamp = synced.stamp_ns
             views = []
-            for n in names:
-                info = p.infos.get(n) or latest_info[n]
-                cam = self._cached_camera(camera_cache, n, info, poses[n])
-                image = image_to_array(p.images[n], tp.image_topic(n))
+            for i, n in enumerate(names):
+                if not real(synced.messages[i]):
+                    self.missing_views[n] += 1
+                    continue
+                _t, msg = synced.messages[i]
+                cam = self._cached_camera(camera_cache, n, info_of(n, synced.stamps_ns[i]),
+                                          poses[n])
+                image = image_to_array(msg, tp.image_topic(n))
                 if image.shape[:2] != (cam.height, cam.width):
-                    raise BagError(f"{self.path}: {tp.image_topic(n)} at stamp {stamp}: image "
-                                   f"{image.shape[1]}x{image.shape[0]} differs from "
-                                   f"camera_info {cam.width}x{cam.height}")
+                    raise BagError(f"{self.path}: {tp.image_topic(n)} at stamp "
+                                   f"{synced.stamps_ns[i]}: image {image.shape[1]}x"
+                                   f"{image.shape[0]} differs from camera_info "
+                                   f"{cam.width}x{cam.height}")
                 views.append(CameraView(name=n, camera=cam, image=image))
-            gt = None
-            if p.ground_truth is not None:
-                gt = pose_array_to_joints(p.ground_truth, tp.GROUND_TRUTH_JOINTS)[joint_order]
+            gt = ground_truth.get(stamp)
+            if gt is None and sync == "approximate":
+                near = [s for s in ground_truth
+                        if abs(s - stamp) <= synchroniser.interval_ns // 2]
+                gt = ground_truth[min(near, key=lambda s: abs(s - stamp))] if near else None
+            joints = (None if gt is None else
+                      pose_array_to_joints(gt, tp.GROUND_TRUTH_JOINTS)[joint_order])
             return FrameSet(stamp_ns=stamp, views=views, frame=self._frame_number(stamp),
-                            ground_truth=gt)
+                            ground_truth=joints)
 
         def flush(before: int | None) -> Iterator[FrameSet]:
-            ready = sorted(s for s, p in pending.items()
-                           if complete(p) and (before is None or p.last_time < before))
-            for stamp in ready:
-                p = pending.pop(stamp)
-                for n, info in p.infos.items():
-                    latest_info[n] = info
-                for s in [s for s in pending if s < stamp]:
-                    discard(s, pending.pop(s))
-                if damaged(stamp, p):
+            """Sets whose messages all lie before bag time ``before`` (None: every set).
+
+            Waiting for the bag time to move past them lets the camera_info and ground
+            truth that share their bag time arrive first, whatever their order.
+            """
+            while ready:
+                synced = ready[0]
+                if sum(real(m) for m in synced.messages) < min(2, len(names)):
+                    ready.pop(0)  # the end marker's own set
+                    continue
+                times = {m[0] for m in synced.messages if real(m)}
+                if before is not None and max(times) >= before:
+                    return
+                ready.pop(0)
+                for i, m in enumerate(synced.messages):
+                    if real(m):
+                        unused[i].pop(synced.stamps_ns[i], None)
+                if self._damaged_frame_set(synced.stamp_ns, times, wanted):
                     self.damage.frame_sets_skipped += 1
                 else:
-                    yield emit(stamp, p)
+                    yield emit(synced)
 
+        batch: list[tuple[int, int, int, Any]] = []   # the images of one bag time
+
+        def feed() -> None:
+            # Reference camera last: a camera coming back with this bag time's image is
+            # live again before the reference's stamp would be filled in for it.
+            for index, stamp, t_ns, msg in sorted(batch, key=lambda b: -b[0]):
+                synchroniser.add(index, stamp, (t_ns, msg), t_ns * 1e-9)
+            batch.clear()
+
+        last_stamp = 0
         for topic, t_ns, msg in self.messages(topics):
+            if batch and t_ns != batch[0][2]:
+                feed()
             yield from flush(t_ns)
             stamp = header_stamp_ns(msg)
-            p = pending.setdefault(stamp, _Pending())
-            p.last_time = max(p.last_time, t_ns)
-            p.times.add(t_ns)
             seen.update((stamp, t_ns))
+            last_stamp = max(last_stamp, stamp)
             if topic in image_topics:
-                p.images[image_topics[topic]] = msg
+                index = image_topics[topic]
+                unused[index][stamp] = t_ns
+                batch.append((index, stamp, t_ns, msg))
             elif topic in info_topics:
-                p.infos[info_topics[topic]] = msg
+                n = info_topics[topic]
+                latest_info[n] = msg
+                infos[n][stamp] = msg
+                del_before = stamp - SYNC_QUEUE_SIZE * synchroniser.interval_ns
+                for old in [s for s in infos[n] if s < del_before]:
+                    del infos[n][old]
             else:
-                p.ground_truth = msg
+                ground_truth[stamp] = msg
+        feed()
+        # The end of the bag: a later message on every camera publishes the last sets.
+        end = last_stamp + 4 * SYNC_QUEUE_SIZE * synchroniser.interval_ns
+        for i in range(len(names)):
+            synchroniser.add(i, end, _END, end * 1e-9)
         yield from flush(None)
-        for stamp, p in pending.items():
-            discard(stamp, p)
+        # Images no set used: lost to a damaged region (one frame set per stamp), else
+        # dropped (the frame sets lost: the most such images of one camera).
+        damaged = {s for left in unused for s, t in left.items()
+                   if self._damaged_frame_set(s, {t}, wanted)}
+        self.damage.frame_sets_skipped += len(damaged)
+        self.dropped_frame_sets = max(sum(s not in damaged for s in left) for left in unused)
         self.damage.frame_sets_skipped += self._lost_frame_sets(seen, list(image_topics))
         if self.damage.frame_sets_skipped:
             log.warning("%s: %d frame set(s) skipped for damaged regions (cameras %s)",
@@ -615,6 +703,10 @@ class BagReader:
         if self.dropped_frame_sets:
             log.warning("%s: %d incomplete frame set(s) dropped (cameras %s)", self.path,
                         self.dropped_frame_sets, names)
+        for n, count in self.missing_views.items():
+            if count:
+                log.warning("%s: camera %s missing from %d frame set(s), formed from the "
+                            "other cameras", self.path, n, count)
 
     def _cached_camera(self, cache: dict[str, tuple[tuple, Camera]], name: str, info: Any,
                        pose: tuple[np.ndarray, np.ndarray]) -> Camera:
