@@ -37,7 +37,11 @@ Why not ``ros2 bag play``: rosbag2 has no pip wheel, and the bags' extrinsics li
   of ros-conventions.md 4.5); when tf2_msgs *is* importable ``/tf_static`` is replayed too;
 - ``--clock [HZ]`` publishes rosgraph_msgs/Clock on ``/clock`` from a wall timer (default
   40 Hz), carrying the player's bag time (paused while ``--lockstep`` waits), so nodes run
-  with ``use_sim_time:=true``; a ``/clock`` recorded in the bag is then not replayed;
+  with ``use_sim_time:=true``; a ``/clock`` recorded in the bag is then not replayed. The
+  timer runs on the steady clock: the player itself may be given ``use_sim_time:=true`` (a
+  launch file passes it to every node), and a timer on its ROS clock would wait for the
+  ``/clock`` only it publishes, so none would ever go out. Every other wait of the player
+  is on the monotonic wall clock too, so a paused ``/clock`` holds up nothing;
 - ``--lockstep`` first waits until every replayed topic has a subscriber, then after each
   frame set (all messages sharing one bag time, at least one of them an ``/<cam>/image_raw``;
   the background frames, 1 ms before the first set, go out before it unanswered) waits until
@@ -402,10 +406,14 @@ class BagPlayer:
                 self.publishers[extrinsics_topic(camera)] = pub
         self._clock_pub = None
         if args.clock is not None:
+            from rclpy.clock import Clock as RclpyClock
+            from rclpy.clock import ClockType
             from rosgraph_msgs.msg import Clock
 
             self._clock_pub = self.node.create_publisher(Clock, CLOCK_TOPIC, qos.CLOCK_QOS)
-            self.node.create_timer(1.0 / args.clock, self._publish_clock)
+            # Steady, not the node's clock: under use_sim_time that one follows /clock.
+            self.node.create_timer(1.0 / args.clock, self._publish_clock,
+                                   clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
         self._answered = threading.Condition()
         self._latest_answer_ns: int | None = None
         if args.lockstep:
