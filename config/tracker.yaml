@@ -107,9 +107,10 @@ hppf_tracker:
     body_id: ''                 # '' = a fresh REP-155 short random id per track
     initial_pose: []            # 45 floats: 15 joints (hppf_ros.joints.JOINT_NAMES) x y z, m
     init:
-      source: auto              # auto (ground truth when the frame set has it, else a given pose) | ground_truth | pose
+      source: auto              # auto (ground truth when the frame set has it, else a given pose, else detection) | ground_truth | pose | detect
       use_ground_truth: true    # initialise from /ground_truth/joints when it is published
       wait_s: 2.0
+    skeleton2d_camera: ''       # reference camera of /humans/bodies/<id>/skeleton2d; '' = the first camera
     diagnostics_period_s: 1.0
     warn_throttle_s: 5.0
     # per camera, optional (else <cam>/extrinsics, else /tf and /tf_static through each image's

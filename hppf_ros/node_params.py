@@ -52,12 +52,16 @@ NODE_PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None]] = {
                          "hppf_ros.joints.JOINT_NAMES (x y z, m, world frame); empty: none",
                      None),
     "init.source": ("auto", "Where (re)initial poses come from: auto (the frame set's ground "
-                            "truth when it has one, else a given pose), ground_truth, or pose "
-                            "(~/initial_pose or the initial_pose parameter)", None),
+                            "truth when it has one, else a given pose, else detection in the "
+                            "images), ground_truth, pose (~/initial_pose or the initial_pose "
+                            "parameter) or detect (detection only)", None),
     "init.use_ground_truth": (True, "Initialise from /ground_truth/joints of the first frame "
                                     "set when it is published", None),
     "init.wait_s": (2.0, "How long the first frame set waits for its ground truth or an "
                          "initial pose [s]", (0.0, 3600.0)),
+    "skeleton2d_camera": ("", "Reference camera of /humans/bodies/<id>/skeleton2d (a name of "
+                              "the cameras list or a discovered camera); empty: the first "
+                              "camera", None),
     "diagnostics_period_s": (1.0, "Period of /diagnostics [s]", (0.01, 3600.0)),
     "warn_throttle_s": (5.0, "Minimum interval between repeated warnings of one kind [s]",
                         (0.0, 3600.0)),

@@ -30,6 +30,8 @@ from typing import Any
 WINDOW = 100
 
 OK, WARN = b"\x00", b"\x01"  # diagnostic_msgs/DiagnosticStatus.OK and .WARN
+#: Skip reasons of a searching session (``hppf_ros.session``): nobody found, attempt skipped.
+DETECTION_SKIPS = ("detection.none", "detection.busy")
 
 
 class StepTimes:
@@ -82,6 +84,8 @@ class NodeSnapshot:
     backgrounds: dict[str, str]
     sync: list[tuple[str, str]]
     missing: list[str] = dataclasses.field(default_factory=list)
+    #: mean wall time of the session's detection attempts [s], None before the first
+    detection_mean_s: float | None = None
 
 
 def values(s: NodeSnapshot) -> list[tuple[str, str]]:
@@ -102,9 +106,14 @@ def values(s: NodeSnapshot) -> list[tuple[str, str]]:
         ("confidence", f"{s.confidence:.6g}" if s.confidence is not None else "nan"),
         ("stopped_inputs", ",".join(s.stopped)),
         ("cameras.missing", ",".join(s.missing)),
+        ("detections", str(c.detections)),
+        ("detection_s.mean", f"{s.detection_mean_s:.3f}" if s.detection_mean_s is not None
+         else "nan"),
     ]
     out += [(f"background.{cam}", text) for cam, text in s.backgrounds.items()]
-    out += [(f"skipped.{k}", str(v)) for k, v in sorted(s.skipped.items())]
+    # the searching counters are always there, so a monitor can watch them from the start
+    skipped = {k: 0 for k in DETECTION_SKIPS} | dict(s.skipped)
+    out += [(f"skipped.{k}", str(v)) for k, v in sorted(skipped.items())]
     out += [(f"sync.{k}", v) for k, v in s.sync]
     return out
 
@@ -120,6 +129,8 @@ def status(s: NodeSnapshot) -> tuple[bytes, str]:
                       f"{len(s.cameras) - len(s.missing)} of {len(s.cameras)})")
     if s.lost:
         return WARN, "track lost"
+    if s.state == "searching":
+        return WARN, "searching: nobody detected in the last frame set"
     if s.state != "tracking":
         return WARN, "waiting for an initial pose"
     return OK, "tracking"

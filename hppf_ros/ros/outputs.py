@@ -18,7 +18,8 @@
   ``hppf_ros.rep155`` (REP-155 names with the ``_<id>`` suffix; angles in rad about the
   human_description URDF's axes; the root travels as the ``body_<id>`` transform).
 - ``~/joints`` geometry_msgs/PoseArray: the 15 joints (``hppf_ros.joints.JOINT_NAMES``
-  order, m, world frame), the shape of ``/ground_truth/joints``.
+  order, m, world frame), the shape of ``/ground_truth/joints``; empty (no poses) for a
+  frame set in which nobody is tracked (searching), so every frame set is answered.
 - ``~/body_pose`` geometry_msgs/TransformStamped world -> ``body_<id>``: origin at the
   pelvis (mid-hips), x forward, z up (REP-155's body root, as on ``/tf``).
 - ``~/markers`` visualization_msgs/MarkerArray in the world frame, stable ``(ns, id)`` so
@@ -90,6 +91,11 @@ def joint_state(params: np.ndarray, stamp_ns: int, frame_id: str, body_id: str) 
 def joints_pose_array(joints15: np.ndarray, stamp_ns: int, frame_id: str) -> PoseArray:
     """``~/joints``: the 15 joints as a PoseArray (m)."""
     return fill_message(PoseArray(), joints_to_pose_array_fields(joints15, stamp_ns, frame_id))
+
+
+def no_joints(stamp_ns: int, frame_id: str) -> PoseArray:
+    """``~/joints`` of a frame set with nobody tracked (searching): no poses."""
+    return fill_message(PoseArray(), {"header": header_fields(stamp_ns, frame_id)})
 
 
 def body_pose(params: np.ndarray, stamp_ns: int, world_frame: str,

@@ -32,7 +32,9 @@ fresh REP-155 short random id per track), ``extrinsics.<cam>.translation`` [x, y
 ``extrinsics.<cam>.rotation`` [x, y, z, w] (world -> ``<cam>_optical_frame``),
 ``transport.<cam>`` (raw | compressed), ``initial_pose`` (45 numbers: the 15 joints of
 ``hppf_ros.joints.JOINT_NAMES``, x y z each, metres, world frame), ``init.source``,
-``init.use_ground_truth``, ``init.wait_s``, ``diagnostics_period_s`` and ``warn_throttle_s``.
+``init.use_ground_truth``, ``init.wait_s``, ``skeleton2d_camera`` (the camera whose
+image the 2-D skeleton is drawn in; empty: the first), ``diagnostics_period_s`` and
+``warn_throttle_s``.
 """
 
 from __future__ import annotations
@@ -148,6 +150,7 @@ class NodeParams:
     init_source: str
     init_use_ground_truth: bool
     init_wait_s: float
+    skeleton2d_camera: str
     diagnostics_period_s: float
     warn_throttle_s: float
 
@@ -182,6 +185,7 @@ def declare_node(node: Node) -> NodeParams:
         init_source=values["init.source"],
         init_use_ground_truth=values["init.use_ground_truth"],
         init_wait_s=values["init.wait_s"],
+        skeleton2d_camera=str(values["skeleton2d_camera"]),
         diagnostics_period_s=values["diagnostics_period_s"],
         warn_throttle_s=values["warn_throttle_s"],
     )

@@ -92,10 +92,9 @@ from geometry_msgs.msg import PoseArray, TransformStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
-from sensor_msgs.msg import CameraInfo, CompressedImage, Image, JointState
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from visualization_msgs.msg import MarkerArray
 
-from hppf_ros import rep155
 from hppf_ros.camera.extrinsics import camera_pose_from_transform, optical_frame_id
 from hppf_ros.config import ConfigError
 from hppf_ros.data.messages import (
@@ -108,6 +107,7 @@ from hppf_ros.frame import FrameSet
 from hppf_ros.joints import N_JOINTS
 from hppf_ros.model.kinematics import forward_kinematics
 from hppf_ros.ros import dds, diagnostics, outputs, qos
+from hppf_ros.ros.body_outputs import BodyOutputs
 from hppf_ros.ros.inputs import (
     TRANSPORTS,
     BackgroundCollector,
@@ -151,7 +151,7 @@ class TrackerNode(Node):
         self.config = declare_core(self)
         self.params = declare_node(self)
         self.session = TrackSession(self.config, init_source=self.params.init_source,
-                                    reacquire=True,
+                                    reacquire=True, keep_up=True,
                                     body_id=self.params.body_id or None)
         if self.params.initial_pose:
             self.session.set_initial_pose(
@@ -159,12 +159,12 @@ class TrackerNode(Node):
                 "parameter initial_pose")
         self.log = self.get_logger()
         self._lock = threading.Lock()
-        self._slot: LatestSlot[tuple[FrameSet, float]] = LatestSlot()
+        self._slot: LatestSlot[tuple[FrameSet, float, dict[str, tuple[int, str]]]] = \
+            LatestSlot()
         self._warned: dict[str, float] = {}
         self._times = diagnostics.StepTimes()
         self._ground_truth: OrderedDict[int, np.ndarray] = OrderedDict()
-        self._joint_pub = None
-        self._joint_pub_id = ""
+        self._detection_total_s = 0.0  # summed over the session's attempts, for the mean
         self.cameras: list[str] = []
         self.inputs: list[CameraInput] = []
         self.transports: dict[str, str] = {}
@@ -185,6 +185,10 @@ class TrackerNode(Node):
         self.primitives_pub = self.create_publisher(DiagnosticArray, "~/action_primitives",
                                                     qos.OUTPUT_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", qos.OUTPUT_QOS)
+        self.bodies = BodyOutputs(self, self.params.world_frame)
+        if self.bodies.disabled:
+            self.log.info("REP-155 outputs off (their message package does not import): "
+                          + ", ".join(self.bodies.disabled))
         self.create_subscription(PoseArray, GROUND_TRUTH_TOPIC, self._on_ground_truth,
                                  qos.OUTPUT_QOS)
         self.create_subscription(PoseArray, "~/initial_pose", self._on_initial_pose,
@@ -251,6 +255,10 @@ class TrackerNode(Node):
     def _start_inputs(self, cameras: list[str]) -> None:
         self.inputs = camera_inputs(cameras)
         self.cameras = [c.name for c in self.inputs]
+        reference = self.params.skeleton2d_camera
+        if reference and reference not in self.cameras:
+            raise ConfigError(f"skeleton2d_camera: {reference!r} is not one of the cameras "
+                              f"{self.cameras}")
         self.assembler = FrameAssembler(self.inputs, self.params.world_frame, self._tree)
         self.sync = self._new_sync()
         overrides = QoSOverridingOptions.with_default_policies()
@@ -361,7 +369,9 @@ class TrackerNode(Node):
         except MessageError as err:
             self._skip(error_kind(err), str(err))
             return
-        self._slot.put((frame_set, time.monotonic()))
+        headers = {self.cameras[i]: (header_stamp_ns(im), im.header.frame_id)
+                   for i, im in zip(present, images, strict=True)}
+        self._slot.put((frame_set, time.monotonic(), headers))
 
     def _on_extrinsics(self, msg: Any, cam: CameraInput) -> None:
         topic = self.resolve_topic_name(cam.extrinsics_topic)
@@ -416,9 +426,9 @@ class TrackerNode(Node):
             item = self._slot.take(timeout_s=0.2)
             if item is None:
                 continue
-            frame_set, arrived = item
+            frame_set, arrived, headers = item
             try:
-                self._process(frame_set, arrived)
+                self._process(frame_set, arrived, headers)
             except Exception as err:  # noqa: BLE001 - one bad set must not end the node
                 with self._lock:
                     self.session.state = "reacquiring"  # the filter's state is unknown now
@@ -484,12 +494,22 @@ class TrackerNode(Node):
                 self.log.info(f"camera {cam}: Gaussian background model from {len(frames)} "
                               f"frame(s) of {collector.topic}")
 
-    def _process(self, frame_set: FrameSet, arrived: float) -> None:
+    def _process(self, frame_set: FrameSet, arrived: float,
+                 headers: dict[str, tuple[int, str]]) -> None:
         if self.params.init_use_ground_truth:
             frame_set = self._with_ground_truth(frame_set)
         if self.session.needs_pose:
             self._use_backgrounds()
+        attempts = self.session.counters.detections
         step = self.session.process(frame_set)
+        with self._lock:
+            if self.session.counters.detections > attempts:
+                self._detection_total_s += self.session.counters.detection_seconds
+        if step.estimate is None and step.reason.startswith("detection."):
+            self._publish_nobody(frame_set.stamp_ns)
+            with self._lock:
+                self._times.add(arrived, time.monotonic())
+            return
         if step.estimate is None:
             self.warn(step.reason, f"frame set {frame_set.stamp_ns}: no initial pose "
                       f"({GROUND_TRUTH_TOPIC}, ~/initial_pose or the initial_pose parameter)"
@@ -499,7 +519,7 @@ class TrackerNode(Node):
         if step.event == "initialised":
             self.log.info(f"body {step.body_id}: initialised from {step.source} at stamp "
                           f"{frame_set.stamp_ns}")
-        self._publish(step)
+        self._publish(step, headers)
         with self._lock:
             self._times.add(arrived, time.monotonic())
         if self.session.state == "lost":
@@ -507,23 +527,32 @@ class TrackerNode(Node):
                       f"(confidence {step.estimate.confidence:.3g}); re-initialising with a "
                       f"new id")
 
-    def _joint_states_publisher(self, body_id: str) -> Any:
-        if self._joint_pub is None or self._joint_pub_id != body_id:
-            if self._joint_pub is not None:
-                self.destroy_publisher(self._joint_pub)
-            self._joint_pub = self.create_publisher(
-                JointState, rep155.joint_states_topic(body_id), qos.OUTPUT_QOS)
-            self._joint_pub_id = body_id
-        return self._joint_pub
+    def _reference_view(self, frame_set: FrameSet,
+                        headers: dict[str, tuple[int, str]]) -> tuple[Any, int, str] | None:
+        """The skeleton2d camera, its image stamp and frame id, if it is in ``frame_set``."""
+        name = self.params.skeleton2d_camera or (self.cameras[0] if self.cameras else "")
+        if name not in frame_set.camera_names or name not in headers:
+            return None
+        return (frame_set.view(name).camera, *headers[name])
 
-    def _publish(self, step: Step) -> None:
+    def _publish_nobody(self, stamp: int) -> None:
+        """Searching: no body, no id; an empty ``~/joints`` answers the frame set.
+
+        The empty PoseArray (no poses) says "nobody at this stamp" to a consumer that pairs
+        every frame set with an answer (``bag_player --lockstep`` waits for it).
+        """
+        self.bodies.nobody(stamp)
+        self.joints_pub.publish(outputs.no_joints(stamp, self.params.world_frame))
+
+    def _publish(self, step: Step, headers: dict[str, tuple[int, str]]) -> None:
         """Every output of one step, stamped with its frame set; ``~/joints`` last."""
         frame_set, estimate, body = step.frame_set, step.estimate, step.body_id
         stamp, world = frame_set.stamp_ns, self.params.world_frame
         shape = self.session.tracker.shape
         pose = forward_kinematics(estimate.params, shape)
-        self._joint_states_publisher(body).publish(
-            outputs.joint_state(estimate.params, stamp, world, body))
+        self.bodies.publish(body, estimate.params, estimate.joints15, shape, stamp,
+                            tracked=not estimate.lost,
+                            reference=self._reference_view(frame_set, headers))
         self.markers_pub.publish(outputs.markers(
             estimate.joints15, pose, shape, estimate.part_confidence, stamp, world, body,
             reset=step.new_body))
@@ -587,6 +616,8 @@ class TrackerNode(Node):
                 missing=[self.cameras[c] for c in self.sync.absent_cameras()] if self.sync
                 else [],
                 backgrounds={cam: self._background_text(cam) for cam in self.cameras},
+                detection_mean_s=(self._detection_total_s / session.counters.detections
+                                  if session.counters.detections else None),
                 sync=self.sync.key_values(names) if self.sync else [])
 
     def diagnostic_values(self) -> list[tuple[str, str]]:
