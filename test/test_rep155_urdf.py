@@ -21,10 +21,9 @@ transform, and compared with our 15 HumanEva joints on the shipped CMU clips fit
 model and on random poses.
 """
 
-import xml.etree.ElementTree as ET
-
 import numpy as np
 import pytest
+from urdf_fk import Urdf, floats, quat_to_matrix
 
 from hppf_ros import rep155
 from hppf_ros.data.clips import shipped_clips
@@ -62,80 +61,6 @@ HUMAN_DESCRIPTION = {
 # The child link of a joint is the joint's name, except the limb segments' revolute joints.
 CHILD = {f"{s}_r_shoulder": f"{s}_shoulder" for s in "lr"} | {
     f"{s}_r_hip": f"{s}_hip" for s in "lr"}
-# Our HumanEva joint -> the URDF link whose origin it is ("head": the top of the head sphere).
-FRAME_OF = {"pelvis": "body", "thorax": "r_head", "head": "head"} | {
-    f"{side}_{j}": f"{s}_{j}" for side, s in (("left", "l"), ("right", "r"))
-    for j in ("shoulder", "elbow", "wrist", "hip", "knee", "ankle")}
-
-
-def _rot(axis, angle):
-    """Rodrigues: rotations ``(N, 3, 3)`` by ``angle (N,)`` about the unit ``axis``."""
-    k = np.asarray(axis, float) / np.linalg.norm(axis)
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    a = np.asarray(angle, float)[:, None, None]
-    return np.eye(3) + np.sin(a) * K + (1 - np.cos(a)) * (K @ K)
-
-
-def _rpy(r, p, y):
-    """URDF rpy: fixed-axis roll, pitch, yaw = ``Rz(y) Ry(p) Rx(r)``."""
-    def one(axis, a):
-        return _rot(axis, [a])[0]
-    return one((0, 0, 1), y) @ one((0, 1, 0), p) @ one((1, 0, 0), r)
-
-
-def _floats(text):
-    return np.array([float(v) for v in text.split()])
-
-
-class Urdf:
-    def __init__(self, text):
-        self.root = ET.fromstring(text)
-        self.joints = {j.get("name"): j for j in self.root.findall("joint")}
-        self.links = {link.get("name"): link for link in self.root.findall("link")}
-
-    def base_link(self):
-        children = {j.find("child").get("link") for j in self.joints.values()}
-        (base,) = set(self.links) - children
-        return base
-
-    def forward(self, positions, root_R, root_t):
-        """World (R (N,3,3), t (N,3)) of every link for joint ``positions`` {name: (N,)}."""
-        frames = {self.base_link(): (root_R, root_t)}
-        pending = list(self.joints.values())
-        while pending:
-            j = pending.pop(0)
-            parent = j.find("parent").get("link")
-            if parent not in frames:
-                pending.append(j)
-                continue
-            R, t = frames[parent]
-            o = j.find("origin")
-            R_o, t_o = _rpy(*_floats(o.get("rpy"))), _floats(o.get("xyz"))
-            R_c = R @ R_o
-            t_c = t + R @ t_o
-            if j.get("type") == "revolute":
-                R_c = R_c @ _rot(_floats(j.find("axis").get("xyz")), positions[j.get("name")])
-            frames[j.find("child").get("link")] = (R_c, t_c)
-        return frames
-
-    def head_top(self, frames):
-        """Top of the head link's first sphere (its visual origin + radius along z)."""
-        visual = self.links[f"head_{BODY}"].find("visual")
-        radius = float(visual.find("geometry/sphere").get("radius"))
-        centre = _floats(visual.find("origin").get("xyz"))
-        R, t = frames[f"head_{BODY}"]
-        return t + R @ (centre + [0, 0, radius])
-
-
-def _quat_to_matrix(q):
-    x, y, z, w = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
-
-
 def urdf_joints(params, shape):
     """Our 15 joints ``(N, 15, 3)`` as the URDF draws them from the published values."""
     urdf = Urdf(body_urdf(shape, BODY))
@@ -143,12 +68,7 @@ def urdf_joints(params, shape):
     names = rep155.joint_names(BODY)
     positions = {n: values[:, k] for k, n in enumerate(names)}
     t, q = rep155.body_root_transform(params)
-    frames = urdf.forward(positions, _quat_to_matrix(q), t)
-    out = np.empty((len(params), len(JOINT_NAMES), 3))
-    for k, joint in enumerate(JOINT_NAMES):
-        out[:, k] = (urdf.head_top(frames) if joint == "head"
-                     else frames[f"{FRAME_OF[joint]}_{BODY}"][1])
-    return out
+    return urdf.joints15(positions, quat_to_matrix(q), t, BODY, JOINT_NAMES)
 
 
 def errors_mm(params, shape):
@@ -173,12 +93,12 @@ def test_the_urdf_has_human_descriptions_links_joints_axes_and_limits():
         j = urdf.joints[f"{name}_{BODY}"]
         assert j.find("parent").get("link") == f"{parent}_{BODY}", name
         assert j.find("child").get("link") == f"{CHILD.get(name, name)}_{BODY}", name
-        assert _floats(j.find("origin").get("rpy")).tolist() == [0, 0, 0], name
+        assert floats(j.find("origin").get("rpy")).tolist() == [0, 0, 0], name
         if axis is None:
             assert j.get("type") == "fixed" and j.find("axis") is None, name
             continue
         assert j.get("type") == "revolute", name
-        assert _floats(j.find("axis").get("xyz")).tolist() == list(axis), name
+        assert floats(j.find("axis").get("xyz")).tolist() == list(axis), name
         limit = j.find("limit")
         assert (float(limit.get("lower")), float(limit.get("upper"))) == (lower, upper), name
 
@@ -193,7 +113,7 @@ def test_every_published_joint_is_a_revolute_joint_of_the_urdf():
 def test_the_urdf_is_sized_from_the_subjects_shape(fits):
     shape = fits[0].shape
     urdf = Urdf(body_urdf(shape, BODY))
-    xyz = {n[:-len(BODY) - 1]: _floats(j.find("origin").get("xyz"))
+    xyz = {n[:-len(BODY) - 1]: floats(j.find("origin").get("xyz"))
            for n, j in urdf.joints.items()}
     lengths = dict(zip(("torso", "head", "lua", "lla", "rua", "rla", "lt", "ls", "rt", "rs"),
                        shape.lengths, strict=True))
@@ -224,7 +144,7 @@ def test_an_upright_body_has_a_pure_yaw_root_at_the_pelvis():
     params[:, PARAM_INDEX["spine_tilt"]] = 0.0
     t, q = rep155.body_root_transform(params)
     np.testing.assert_allclose(t, params[:, :3])
-    R = _quat_to_matrix(q)
+    R = quat_to_matrix(q)
     yaw = params[:, PARAM_INDEX["body_yaw"]]
     np.testing.assert_allclose(R[:, :, 0], np.stack([np.cos(yaw), np.sin(yaw), 0 * yaw], -1),
                                atol=1e-12)
@@ -274,7 +194,7 @@ def test_the_only_leg_error_is_the_hip_line_a_sideways_lean_turns(fits):
     shape = fits[8].shape
     err = errors_mm(params, shape)
     _, q = rep155.body_root_transform(params)
-    root_y = _quat_to_matrix(q)[:, :, 1]
+    root_y = quat_to_matrix(q)[:, :, 1]
     yaw = params[:, PARAM_INDEX["body_yaw"]]
     body_y = np.stack([-np.sin(yaw), np.cos(yaw), 0 * yaw], -1)
     predicted = 1000 * shape.hip_half_width * np.linalg.norm(root_y - body_y, axis=-1)
