@@ -10,7 +10,10 @@ MSGS_SRC   := $(wildcard msgs/build.py msgs/requirements.txt msgs/cmake/*.cmake 
 
 .PHONY: setup msgs test demo lint bench clean
 
-setup: $(STAMP) $(MSGS_STAMP)
+# msgs after the venv, also under make -j; a separate make so that `make msgs` alone never
+# reinstalls the pip packages of an existing venv.
+setup: $(STAMP)
+	@$(MAKE) -s --no-print-directory msgs
 
 $(STAMP): requirements.txt msgs/requirements.txt constraints.txt setup.py setup.cfg package.xml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -20,10 +23,11 @@ $(STAMP): requirements.txt msgs/requirements.txt constraints.txt setup.py setup.
 
 # tf2_msgs and hri_msgs (no wheels) built with colcon into $(VENV)/ros_msgs, only where the
 # environment does not already provide them (msgs/build.py); the pip step only installs the
-# toolchain if it is missing (an existing venv: no reinstall).
+# toolchain where it is missing (nothing already installed is reinstalled).
 msgs: $(MSGS_STAMP)
 
-$(MSGS_STAMP): $(MSGS_SRC) constraints.txt | $(STAMP)
+$(MSGS_STAMP): $(MSGS_SRC) constraints.txt
+	@test -x $(PY) || { echo "make msgs: no $(PY): run make setup" >&2; exit 2; }
 	$(PY) -m pip install -q --disable-pip-version-check -r msgs/requirements.txt -c constraints.txt
 	$(PY) msgs/build.py
 	@touch $(MSGS_STAMP)
