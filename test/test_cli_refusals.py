@@ -189,3 +189,32 @@ def test_sigterm_leaves_no_partial_and_no_output(home, root, tmp_path):
     assert "Traceback" not in err
     assert err.rstrip().splitlines()[-1] == "hppf humaneva2bag: interrupted (SIGTERM)"
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("config, flags, names", [
+    ({"filter": {"survival": 0.0}}, [], ["filter.survival", "(0, 1]"]),
+    ({"particels": 500}, [], ["particels", "did you mean 'particles'"]),
+    ({"filter": {"lost_frame": 3}}, [], ["filter.lost_frame", "filter.lost_frames"]),
+    ({"other_node": {"ros__parameters": {"particles": 50}}}, [], ["other_node", "hppf_tracker"]),
+    (None, ["--particles", "100000000"], ["particles", "100000"]),
+    (None, ["--frames", "-1"], ["--frames", "-1"]),
+    (None, ["--body-id", "9lives"], ["body_id", "9lives"]),
+    (None, ["--json", "no/such/dir/x.json"], ["--json", "no/such"]),
+])
+def test_track_refuses_bad_configuration_and_flags_before_tracking(home, bag, tmp_path, config,
+                                                                   flags, names):
+    args = ["track", bag, "--quiet", *flags]
+    if config is not None:
+        path = tmp_path / "tracker.yaml"
+        path.write_text(yaml.safe_dump(config))
+        args += ["--config", path]
+    proc = hppf(home, *args)
+    assert_refused(proc, "track", *names)
+    assert "frame sets, mean 3D error" not in proc.stdout    # refused before tracking
+
+
+def test_track_never_writes_over_its_input_bag(home, bag):
+    before = sorted((p.name, p.stat().st_size) for p in bag.iterdir())
+    proc = hppf(home, "track", bag, "--out", bag, "--force", "--quiet")
+    assert_refused(proc, "track", "--out", "input")
+    assert sorted((p.name, p.stat().st_size) for p in bag.iterdir()) == before
