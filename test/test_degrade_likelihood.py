@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""BodyLikelihood and Tracker on a subset of their cameras (a camera that stopped or lags)."""
+"""BodyLikelihood on a subset of its cameras (a camera that stopped or lags)."""
 
 import numpy as np
 import pytest
