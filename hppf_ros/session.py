@@ -58,6 +58,7 @@ person); a ground-truth or given pose with the shape of the first initialisation
 from __future__ import annotations
 
 import dataclasses
+import time
 from collections import Counter
 from collections.abc import Callable
 from typing import Any
@@ -65,7 +66,7 @@ from typing import Any
 import numpy as np
 
 from hppf_ros.config import TrackerConfig
-from hppf_ros.detect import Detection, Detector, DetectSettings
+from hppf_ros.detect import Detection, Detector, DetectSettings, MotionHeading
 from hppf_ros.errors import HppfError
 from hppf_ros.estimate import Estimate
 from hppf_ros.frame import FrameSet
@@ -153,6 +154,7 @@ class TrackSession:
         self.keep_up = keep_up
         self.detect_settings = detect_settings
         self._detector: Detector | None = None
+        self._heading = MotionHeading(detect_settings or DetectSettings())
         self._last_attempt: tuple[int, float] | None = None   # (stamp ns, seconds)
         #: the last detection attempt's outcome (candidates, time), for diagnostics
         self.last_detection: Detection | None = None
@@ -226,15 +228,22 @@ class TrackSession:
             self.count_skip("detection.busy")
             return Step(frame_set, "skipped", body_id=self.body_id, reason="detection.busy")
         observations = self.tracker.observe(frame_set)
-        detection = self._detector_for(frame_set).detect(observations)
+        detector = self._detector_for(frame_set)
+        start = time.perf_counter()
+        blobs, people = detector.blobs(observations)
+        ready, hint = self._heading.update(people)
+        detection = (detector.detect(observations, hint) if ready
+                     else Detection([], time.perf_counter() - start, blobs))
         self.last_detection = detection
         self.counters.detections += 1
         self.counters.detection_seconds = detection.seconds
         self._last_attempt = (stamp, detection.seconds)
         if not detection.candidates:
+            # someone seen, not yet moved far enough to tell which way they face
+            reason = "detection.heading" if people and not ready else "detection.none"
             self.state = "searching"
-            self.count_skip("detection.none")
-            return Step(frame_set, "skipped", body_id=self.body_id, reason="detection.none")
+            self.count_skip(reason)
+            return Step(frame_set, "skipped", body_id=self.body_id, reason=reason)
         best = detection.candidates[0]
         estimate = self.tracker.initialise(frame_set, best.params, shape=best.shape,
                                            observations=observations)
@@ -280,6 +289,7 @@ class TrackSession:
         """Count, record and move the state machine on after an estimate."""
         if event == "initialised":
             self.counters.initialisations += 1
+            self._heading.reset()
         self.counters.processed += 1
         self.last_estimate = estimate
         step = Step(frame_set, event, estimate, self.body_id, self._new_body, source)

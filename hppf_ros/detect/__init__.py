@@ -26,6 +26,7 @@ from hppf_ros.detect.detector import (
     Detection,
     Detector,
     DetectSettings,
+    MotionHeading,
     detect,
     foreground_support,
     pose_library,
@@ -36,6 +37,7 @@ from hppf_ros.detect.proportions import (
     ProportionError,
     bone_lengths,
     shape_from_stature,
+    stature_from_hull_top,
 )
 
 __all__ = [
@@ -45,6 +47,7 @@ __all__ = [
     "DetectSettings",
     "Detection",
     "Detector",
+    "MotionHeading",
     "ProportionError",
     "VoxelGrid",
     "bone_lengths",
@@ -52,4 +55,5 @@ __all__ = [
     "foreground_support",
     "pose_library",
     "shape_from_stature",
+    "stature_from_hull_top",
 ]

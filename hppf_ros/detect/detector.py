@@ -51,6 +51,7 @@ from hppf_ros.detect.proportions import (
     ANKLE_HEIGHT_FRACTION,
     STATURE_RANGE_M,
     shape_from_stature,
+    stature_from_hull_top,
 )
 from hppf_ros.filters.refine import refine, whole_body
 from hppf_ros.joints import BONES, JOINT_INDEX
@@ -76,6 +77,13 @@ class DetectSettings:
     ``refine_angle_rad`` the search of :func:`~hppf_ros.filters.refine.refine` over all 24
     parameters; ``min_confidence`` the threshold a candidate must reach;
     ``cell_m`` the hull's voxel edge (m).
+
+    Heading from motion (:class:`MotionHeading`, used by the session): a silhouette barely
+    tells front from back, but a walker moves the way they face. The hull's centre must
+    move ``motion_heading_m`` (m) from where it was first seen, within ``motion_wait_sets``
+    further frame sets (else the person is taken as standing and detected without it);
+    then only headings within ``heading_window_rad`` of the motion are tried. 0 sets turn
+    it off.
     """
 
     headings: int = 16
@@ -86,6 +94,9 @@ class DetectSettings:
     refine_angle_rad: float = 0.5
     min_confidence: float = 0.2
     cell_m: float = 0.1
+    motion_heading_m: float = 0.05
+    motion_wait_sets: int = 2
+    heading_window_rad: float = float(np.radians(60.0))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,7 +104,7 @@ class Candidate:
     """One detected person.
 
     * ``position_m (3,)``: the pelvis (m, world); ``heading_rad``: body yaw (rad, 0 = facing
-      world +x); ``stature_m``: the hull's top above the floor (m);
+      world +x); ``stature_m``: the body's length (m, ``detect.proportions``) from the hull's top;
     * ``params (24,)``: the refined pose; ``joints15 (15, 3)``: its joints (m);
       ``shape``: the body shape from the stature;
     * ``confidence`` in [0, 1] (module docstring); ``log_likelihood``: the whole-body score
@@ -166,39 +177,62 @@ class Detector:
         hyp[:, PARAM_INDEX["body_yaw"]] = np.tile(yaws, len(self.library))
         self._hypotheses = hyp
 
-    def detect(self, observations: Sequence[Observation]) -> Detection:
-        """Candidates in one frame set's ``observations`` (camera order), best first."""
-        start = time.perf_counter()
+    def blobs(self, observations: Sequence[Observation]) -> tuple[list[Blob], list[Blob]]:
+        """``(all hull blobs, the person-sized ones)`` of one frame set (milliseconds)."""
         if not all(o.foreground_ready for o in observations):
-            return Detection([], time.perf_counter() - start, [])
+            return [], []
         blobs = self.grid.blobs(observations)
         low, high = STATURE_RANGE_M
-        people = [b for b in blobs if b.volume_m3 >= MIN_VOLUME_M3 and low <= b.top_m <= high]
-        found = [self._candidate(b, observations) for b in people]
+        people = [b for b in blobs if b.volume_m3 >= MIN_VOLUME_M3
+                  and low <= stature_from_hull_top(b.top_m) <= high]
+        return blobs, people
+
+    def detect(self, observations: Sequence[Observation],
+               heading_hint_rad: float | None = None) -> Detection:
+        """Candidates in one frame set's ``observations`` (camera order), best first.
+
+        ``heading_hint_rad``: the body yaw the person is known to face roughly (rad, e.g.
+        :class:`MotionHeading`): only headings within ``settings.heading_window_rad`` of it
+        are tried, and no turned-round twins.
+        """
+        start = time.perf_counter()
+        blobs, people = self.blobs(observations)
+        found = [self._candidate(b, observations, heading_hint_rad) for b in people]
         found = sorted((c for c in found if c.confidence >= self.settings.min_confidence),
                        key=lambda c: -c.confidence)
         return Detection(found, time.perf_counter() - start, blobs)
 
-    def _candidate(self, blob: Blob, observations: Sequence[Observation]) -> Candidate:
-        shape = shape_from_stature(blob.top_m)
+    def _candidate(self, blob: Blob, observations: Sequence[Observation],
+                   heading_hint_rad: float | None = None) -> Candidate:
+        stature = stature_from_hull_top(blob.top_m)
+        shape = shape_from_stature(stature)
         likelihood = BodyLikelihood(shape, self.cameras, self._likelihood_config,
                                     self.config.model)
         likelihood.set_observations(observations)
-        hyp = self._hypotheses.copy()
+        hyp = self._hypotheses
+        if heading_hint_rad is not None:
+            off = np.angle(np.exp(1j * (hyp[:, PARAM_INDEX["body_yaw"]] - heading_hint_rad)))
+            window = max(self.settings.heading_window_rad, np.pi / self.settings.headings)
+            hyp = hyp[np.abs(off) <= window]
+        hyp = hyp.copy()
         hyp[:, 0:2] = blob.centre_m
         ankles = joint_positions(hyp, shape)[:, _ANKLES, 2].min(axis=1)
         hyp[:, 2] = ANKLE_HEIGHT_FRACTION * blob.top_m - ankles
         score = whole_body(likelihood, hyp)[0]
         best = []
-        yaw_index = np.arange(len(hyp)) % self.settings.headings
+        yaw_index = np.round(hyp[:, PARAM_INDEX["body_yaw"]] / (2 * np.pi)
+                             * self.settings.headings).astype(int) % self.settings.headings
         for i in np.argsort(-score):
             if all(yaw_index[i] != yaw_index[j] for j in best):
                 best.append(int(i))
             if len(best) == self.settings.refine_top:
                 break
-        # A silhouette barely tells front from back: each pick is also tried turned round.
-        starts = np.concatenate([hyp[best], hyp[best]])
-        starts[len(best):, PARAM_INDEX["body_yaw"]] += np.pi
+        # A silhouette barely tells front from back: without a heading, each pick is also
+        # tried turned round.
+        starts = hyp[best]
+        if heading_hint_rad is None:
+            starts = np.concatenate([starts, starts])
+            starts[len(best):, PARAM_INDEX["body_yaw"]] += np.pi
         refined = [refine(x, likelihood, self._refine_config) for x in starts]
         top = refined[0]
         top_score = -np.inf
@@ -212,9 +246,55 @@ class Detector:
         support = foreground_support(joints, self.cameras, observations)
         return Candidate(
             position_m=params[0:3].copy(), heading_rad=float(params[PARAM_INDEX["body_yaw"]]),
-            stature_m=blob.top_m, params=params, joints15=joints, shape=shape,
+            stature_m=stature, params=params, joints15=joints, shape=shape,
             confidence=float(_confidence(log_global, support, len(self.cameras))),
             log_likelihood=top_score, volume_m3=blob.volume_m3)
+
+
+class MotionHeading:
+    """The heading a walker faces, from where their hull blob moves over a few frame sets.
+
+    Feed each searched frame set's person blobs to :meth:`update`; it answers whether to
+    detect now and with which heading hint (``DetectSettings`` says how far and how long).
+    Assumes a moving person walks forwards: a silhouette cannot tell a walker from one
+    walking backwards, and forwards is by far the common case.
+    """
+
+    def __init__(self, settings: DetectSettings) -> None:
+        self.settings = settings
+        self._first: np.ndarray | None = None
+        self._waited = 0
+
+    def reset(self) -> None:
+        """Forget the sighting (nobody in view, or a track started)."""
+        self._first, self._waited = None, 0
+
+    def update(self, people: Sequence[Blob]) -> tuple[bool, float | None]:
+        """``(detect now, heading hint rad or None)`` after this frame set's ``people``.
+
+        Not yet when someone was just seen for the first time, or has moved less than
+        ``motion_heading_m`` and fewer than ``motion_wait_sets`` frame sets have passed.
+        The blob followed is the one nearest the first sighting.
+        """
+        s = self.settings
+        if not people:
+            self.reset()
+            return False, None
+        if s.motion_wait_sets <= 0:
+            return True, None
+        if self._first is None:
+            self._first = np.asarray(people[0].centre_m, float)
+            return False, None
+        centres = np.array([b.centre_m for b in people])
+        move = centres[np.argmin(np.linalg.norm(centres - self._first, axis=1))] - self._first
+        self._waited += 1
+        if np.linalg.norm(move) >= s.motion_heading_m:
+            self.reset()
+            return True, float(np.arctan2(move[1], move[0]))
+        if self._waited >= s.motion_wait_sets:
+            self.reset()
+            return True, None
+        return False, None
 
 
 def foreground_support(joints15: np.ndarray, cameras: Sequence[Camera],

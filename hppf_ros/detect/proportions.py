@@ -13,27 +13,27 @@
 # limitations under the License.
 
 
-"""Body shape from stature alone: adult segment lengths as fractions of height.
+"""Body shape from stature alone: segment lengths as fractions of the body's length.
 
 Without ground-truth joints there is nothing to fit the shape to (``model.fit.fit_shape``)
-until the tracker has run; the detector measures the subject's stature (the top of the
-visual hull above the floor) and this module turns it into a :class:`BodyShape`.
+until the tracker has run; the detector measures the top of the visual hull above the
+floor and this module turns it into a :class:`BodyShape`.
 
-Segment lengths are the fractions of stature ``H`` of Winter, *Biomechanics and Motor
-Control of Human Movement* (4th ed., 2009, Fig. 4.1), after Drillis & Contini (1966),
-*Body segment parameters*, Rep. 1166-03, New York University:
+The fractions are in the package's own joint convention (HumanEva's 15 joints, as
+``fit_shape`` places them), not anatomical landmarks: Winter's stature fractions (2009,
+Fig. 4.1) describe the skin's landmarks, and in this convention they put the shoulders
+0.13 m too low and the forearm 0.04 m too long (docs/detection.md). ``stature_m`` here is
+the body's *length* ``L``: shin + thigh + torso (pelvis to thorax) + thorax to the
+``head`` joint. Every fraction of :data:`SEGMENT_FRACTIONS`, the hip half-width and the
+shoulder offset is the mean, over the shipped CMU mocap subjects 02, 05, 06, 09 and 13
+(``fit_shape`` of each subject's clips), of that quantity over the subject's ``L``;
+subject 07 is left out because the default synthetic sequence renders it. Left and right
+limbs share their mean.
 
-* upper arm (shoulder to elbow) 0.186 H, forearm (elbow to wrist) 0.146 H;
-* thigh (hip to knee) 0.245 H, shank (knee to ankle) 0.246 H;
-* heights above the floor: ankle 0.039 H, hip (greater trochanter) 0.530 H, shoulder
-  0.818 H, top of the head 1.0 H.
-
-The torso bone (HumanEva pelvis -> thorax, the hip-centre midpoint to the neck base) is
-the hip-to-shoulder height difference ``(0.818 - 0.530) H``; the head bone (thorax to the
-head joint) the rest, ``(1 - 0.818) H``. Winter's figure gives breadths at the body's
-surface (bi-acromial 0.259 H, hip 0.191 H), not the joint centres the model needs, so
-the hip half-width and the shoulder offset are the package's nominal adult's
-(:meth:`BodyShape.default`, 1.75 m) scaled by ``H / 1.75``.
+The hull's top is the drawn head's top: the ``head`` joint stands ``crown_length`` (a
+fraction :data:`~hppf_ros.model.shape.CROWN_FRACTION` of the head bone) above it, and while
+walking the head joint is :data:`WALKING_HEAD_FRACTION` of ``L`` above the ankles (the same
+subjects' walks, median), so ``L = top / HULL_TOP_FRACTION``.
 """
 
 from __future__ import annotations
@@ -41,17 +41,22 @@ from __future__ import annotations
 import numpy as np
 
 from hppf_ros.errors import HppfError
-from hppf_ros.model.shape import BodyShape
+from hppf_ros.model.shape import CROWN_FRACTION, BodyShape
 
-#: Stature of :meth:`BodyShape.default`, m.
-NOMINAL_STATURE_M = 1.75
-#: Segment lengths (fractions of stature) by bone (see the module docstring).
+#: Bone length over the body's length ``L`` (module docstring), by bone kind.
 SEGMENT_FRACTIONS: dict[str, float] = {
-    "torso": 0.818 - 0.530, "head": 1.0 - 0.818,
-    "upper_arm": 0.186, "lower_arm": 0.146, "thigh": 0.245, "shin": 0.246,
+    "torso": 0.2819, "head": 0.1791,
+    "upper_arm": 0.1932, "lower_arm": 0.1168, "thigh": 0.2592, "shin": 0.2797,
 }
-#: Ankle joint height above the floor, fraction of stature.
+#: Hip half-width and shoulder offset (thorax frame: forward, lateral, up) over ``L``.
+HIP_HALF_WIDTH_FRACTION = 0.0575
+SHOULDER_OFFSET_FRACTION = (-0.0045, 0.1163, 0.0383)
+#: Ankle joint height above the floor, fraction of the hull's top.
 ANKLE_HEIGHT_FRACTION = 0.039
+#: Head joint height above the ankles while walking, over ``L`` (median over the walks).
+WALKING_HEAD_FRACTION = 0.9696
+#: The hull's top (the drawn head's top while walking) over ``L``.
+HULL_TOP_FRACTION = WALKING_HEAD_FRACTION - CROWN_FRACTION * SEGMENT_FRACTIONS["head"]
 #: Statures (m) a detection may report: outside, the hull is not an adult standing.
 STATURE_RANGE_M = (1.2, 2.2)
 
@@ -74,8 +79,11 @@ def bone_lengths(stature_m: float) -> dict[str, float]:
 
 
 def shape_from_stature(stature_m: float) -> BodyShape:
-    """The tracker's body shape for an adult of ``stature_m`` metres (module docstring)."""
-    nominal = BodyShape.default()
-    scale = stature_m / NOMINAL_STATURE_M
-    return BodyShape.from_lengths(bone_lengths(stature_m), nominal.hip_half_width * scale,
-                                  np.asarray(nominal.shoulder_offset) * scale)
+    """The tracker's body shape for an adult of body length ``stature_m`` (module docstring)."""
+    return BodyShape.from_lengths(bone_lengths(stature_m), HIP_HALF_WIDTH_FRACTION * stature_m,
+                                  np.asarray(SHOULDER_OFFSET_FRACTION) * stature_m)
+
+
+def stature_from_hull_top(top_m: float) -> float:
+    """The body's length ``L`` (m) of a walker whose hull reaches ``top_m`` (docstring)."""
+    return top_m / HULL_TOP_FRACTION
