@@ -12,61 +12,45 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Replay a bag into the tracker: ``ros2 launch hppf_ros tracker.launch.py bag:=BAG``.
+"""The tracker on live cameras or on a bag: ``ros2 launch hppf_ros tracker.launch.py``.
 
-Starts ``bag_player`` (with ``--clock`` when ``use_sim_time`` is true, ``--lockstep`` when
-``lockstep`` is true) and ``tracker_node`` (node ``hppf_tracker``) with ``params_file``
-(default: the installed ``config/tracker.yaml``), and RViz with ``config/hppf.rviz`` when
-``rviz:=true``. Needs a full ROS 2 install (the ``launch`` packages have no pip wheel).
+Live cameras (no ``bag``): ``cameras:='[/camera1/color/image_raw, /camera2/color/image_raw]'``
+starts ``tracker_node`` (node ``hppf_tracker``) on those topics, with ``transport``,
+``namespace``, ``remappings`` and ``params_file`` (default: the installed
+``config/tracker.yaml``). With ``bag:=BAG`` it also starts ``bag_player`` (``--lockstep``
+unless ``lockstep:=false``, ``--clock`` with ``use_sim_time:=true``). ``use_sim_time``
+reaches every node, RViz (``rviz:=true``, ``rviz_config``) included.
+
+Which nodes and with what is decided by ``hppf_ros.ros.launch_args.plan`` (plain Python,
+tested without ``launch``, which has no pip wheel); this file only declares the arguments
+and turns each planned node into a ``launch_ros`` ``Node``. A bad argument stops the
+launch with one line naming it.
 """
-
-import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
-from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from hppf_ros.ros import launch_args
 from launch import LaunchDescription
 
-SHARE = get_package_share_directory("hppf_ros")
 
-
-def _player(context, *args, **kwargs):
-    """The bag_player node with the flags the launch arguments ask for."""
-    def value(name):
-        return LaunchConfiguration(name).perform(context)
-
-    argv = [value("bag"), "--rate", value("rate")]
-    if value("use_sim_time").lower() == "true":
-        argv.append("--clock")
-    if value("lockstep").lower() == "true":
-        argv.append("--lockstep")
-    if value("loop").lower() == "true":
-        argv.append("--loop")
-    return [Node(package="hppf_ros", executable="bag_player", name="hppf_bag_player",
-                 arguments=argv, output="screen")]
+def _nodes(context, *args, **kwargs):
+    """The planned nodes for the arguments as given (evaluated when the launch runs)."""
+    given = {name: LaunchConfiguration(name).perform(context) for name in launch_args.ARGUMENTS}
+    share = get_package_share_directory(launch_args.PACKAGE)
+    return [Node(package=n.package, executable=n.executable, name=n.name,
+                 namespace=n.namespace or None, arguments=list(n.arguments),
+                 parameters=list(n.parameters), remappings=list(n.remappings),
+                 output="screen")
+            for n in launch_args.plan(given, share)]
 
 
 def generate_launch_description():
-    """Player + tracker (+ RViz)."""
+    """The arguments of ``launch_args.ARGUMENTS`` and the nodes they plan."""
     return LaunchDescription([
-        DeclareLaunchArgument("bag", description="bag directory (from hppf humaneva2bag)"),
-        DeclareLaunchArgument("params_file",
-                              default_value=os.path.join(SHARE, "config", "tracker.yaml")),
-        DeclareLaunchArgument("rate", default_value="1.0"),
-        DeclareLaunchArgument("lockstep", default_value="true",
-                              description="wait for the tracker after each frame set"),
-        DeclareLaunchArgument("loop", default_value="false"),
-        DeclareLaunchArgument("use_sim_time", default_value="false"),
-        DeclareLaunchArgument("rviz", default_value="false"),
-        Node(package="hppf_ros", executable="tracker_node", name="hppf_tracker",
-             parameters=[LaunchConfiguration("params_file"),
-                         {"use_sim_time": LaunchConfiguration("use_sim_time")}],
-             output="screen"),
-        OpaqueFunction(function=_player),
-        Node(package="rviz2", executable="rviz2", name="rviz2",
-             arguments=["-d", os.path.join(SHARE, "config", "hppf.rviz")],
-             condition=IfCondition(LaunchConfiguration("rviz"))),
+        *(DeclareLaunchArgument(name, default_value=default, description=text)
+          for name, (default, text) in launch_args.ARGUMENTS.items()),
+        OpaqueFunction(function=_nodes),
     ])
