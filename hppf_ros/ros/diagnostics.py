@@ -30,8 +30,9 @@ from typing import Any
 WINDOW = 100
 
 OK, WARN = b"\x00", b"\x01"  # diagnostic_msgs/DiagnosticStatus.OK and .WARN
-#: Skip reasons of a searching session (``hppf_ros.session``): nobody found, attempt skipped.
-DETECTION_SKIPS = ("detection.none", "detection.busy")
+#: Skip reasons of a searching session (``hppf_ros.session``): nobody found, the attempt
+#: skipped to keep up, someone seen who has not yet moved enough to tell their heading.
+DETECTION_SKIPS = ("detection.none", "detection.busy", "detection.heading")
 
 
 class StepTimes:
