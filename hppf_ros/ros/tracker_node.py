@@ -60,9 +60,18 @@ new set). A camera without them keeps the adaptive model (blind for its first
 next (re)initialisation. ``/diagnostics`` ``background.<cam>`` says which model each camera
 uses. Initial pose: ``/ground_truth/joints`` of the frame set (matched by stamp, waited for
 up to ``init.wait_s`` while that topic has a publisher) when ``init.use_ground_truth``, else
-the latched ``~/initial_pose`` (PoseArray, 15 joints), else the ``initial_pose`` parameter.
-After a track loss the session re-initialises the same way and the body gets a new id
-(REP-155).
+the latched ``~/initial_pose`` (PoseArray, 15 joints), else the ``initial_pose`` parameter,
+else (``init.source`` auto or detect) the person detected in the images: while nobody is
+found the session is ``searching``, no body is published and ``~/joints`` answers the
+frame set with an empty PoseArray; the session keeps up with the feed (``keep_up``: an
+attempt inside the last one's duration is skipped, ``detection.busy``). After a track loss
+the session re-initialises the same way and the body gets a new id (REP-155).
+
+REP-155 outputs (``hppf_ros.ros.body_outputs``): per body id the latched
+``/humans/bodies/<id>/urdf`` (once, from the body's shape), its joint states and, when
+hri_msgs imports, its ``skeleton2d`` in the ``skeleton2d_camera`` image; ``/tf`` ``world ->
+body_<id>`` when tf2_msgs imports and ``/humans/bodies/tracked`` when hri_msgs does. A new
+id gets new topics and the old id's publishers are destroyed.
 
 Restarts: a message stamped at or before the current sequence's first frame set, or more
 than ``JUMP_BACK_NS`` before its last, starts a new sequence (a looping replay, a restarted
