@@ -39,7 +39,7 @@ from hppf_ros.frame import CameraView
 from hppf_ros.session import TrackSession
 
 STARTS = (1, 31, 61, 91, 121)
-SEEDS = (0, 1, 2, 3, 4)
+SEEDS = tuple(int(a) for a in sys.argv[1:]) or (0, 1, 2, 3, 4)
 N_SETS, LOCK_WITHIN, LOCK_MM = 12, 5, 100.0
 
 

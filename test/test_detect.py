@@ -32,15 +32,22 @@ from hppf_ros import pipeline
 from hppf_ros.config import TrackerConfig
 from hppf_ros.data.humaneva import HumanEvaSequence
 from hppf_ros.data.synth.cache import default_sequence
-from hppf_ros.detect import Detector, ProportionError, bone_lengths, shape_from_stature
+from hppf_ros.detect import (
+    Detector,
+    MotionHeading,
+    ProportionError,
+    bone_lengths,
+    shape_from_stature,
+)
 from hppf_ros.evaluate import error_3d
 from hppf_ros.frame import CameraView
 from hppf_ros.model.fit import fit_shape
 from hppf_ros.session import TrackSession
 from hppf_ros.tracker import Tracker
 
-#: Start frames tried: every 15th frame set at 20 fps (60 Hz frames 1, 46, 91, 136).
-STARTS = (1, 46, 91, 136)
+#: Start frames tried (60 Hz frames; 31 and 121 were front/back flips without the motion
+#: heading), each detected on the frame sets that follow at 20 fps.
+STARTS = (1, 31, 91, 121)
 
 
 @pytest.fixture(scope="module")
@@ -75,21 +82,30 @@ def _blank(seq: HumanEvaSequence, frame: int, stamp_ns: int | None = None):
 def test_detection_finds_the_walker_at_every_start(sequence, tracker, detector):
     true = fit_shape(np.array([sequence.frame_set(f).ground_truth
                                for f in sequence.frame_ids[::3]]))
+    true_length = true.lengths[[0, 6, 7]].sum() + true.head_top_distance
     for frame in STARTS:
-        fs = sequence.frame_set(frame)
-        found = detector.detect(tracker.observe(fs))
+        heading = MotionHeading(detector.settings)
+        for k in range(4):   # the session's path: wait until the hull has moved
+            fs = sequence.frame_set(frame + 3 * k)
+            obs = tracker.observe(fs)
+            ready, hint = heading.update(detector.blobs(obs)[1])
+            if ready:
+                break
+        # measured: moved 5 cm after 1 frame set (2 at frame 91), within 25 deg of the walk
+        assert ready and hint is not None and k <= 2, frame
+        found = detector.detect(obs, hint)
         assert len(found.candidates) == 1, frame
         best = found.candidates[0]
         gt = fs.ground_truth
-        # measured: pelvis 11-48 mm off on the floor, joints 88-140 mm (mean), stature
-        # 1.52-1.59 m (the rendered head's top is ~6 cm below the HumanEva head joint)
+        # measured: joints 66-142 mm mean (start 121 the worst), shape lengths 24-27 mm
+        # mean, 62 mm worst (a shin); without the heading the
+        # flipped starts were 357 and 235 mm
         assert np.linalg.norm(best.position_m[:2] - gt[0, :2]) < 0.08, frame
-        assert error_3d(gt, best.joints15).mean < 160.0, frame
-        assert 1.45 < best.stature_m < gt[:, 2].max(), frame
+        assert error_3d(gt, best.joints15).mean < 150.0, frame
+        assert abs(best.stature_m - true_length) < 0.1, frame
         assert 0.2 <= best.confidence <= 1.0
-        # segment lengths from the stature: measured 19-27 mm mean, <= 45 mm worst
         error_mm = 1e3 * np.abs(best.shape.lengths - true.lengths)
-        assert error_mm.mean() < 30.0 and error_mm.max() < 50.0, frame
+        assert error_mm.mean() < 30.0 and error_mm.max() < 70.0, frame
 
 
 def test_an_empty_room_gives_no_candidate(sequence, tracker, detector):
@@ -101,7 +117,10 @@ def test_an_empty_room_gives_no_candidate(sequence, tracker, detector):
 def test_proportions_scale_with_stature():
     short, tall = bone_lengths(1.5), bone_lengths(1.8)
     assert tall["left_thigh"] / short["left_thigh"] == pytest.approx(1.2)
-    assert short["left_thigh"] == pytest.approx(0.245 * 1.5)
+    assert short["left_thigh"] == pytest.approx(0.2592 * 1.5)
+    # the fractions of the body's length L add up to L (shin + thigh + torso + head bone)
+    assert sum(short[k] for k in ("torso", "head", "left_thigh", "left_shin")) == \
+        pytest.approx(1.5, abs=1e-3)
     assert shape_from_stature(1.8).lengths.sum() > shape_from_stature(1.5).lengths.sum()
     with pytest.raises(ProportionError, match="stature 0.500 m"):
         bone_lengths(0.5)
@@ -122,16 +141,17 @@ def test_session_without_ground_truth_searches_then_locks_and_tracks(sequence):
     empty = [_blank(sequence, f) for f in frames[:2]]
     bare = [dataclasses.replace(sequence.frame_set(f), ground_truth=None) for f in frames[2:]]
     steps = pipeline.run(session, empty + bare).steps
-    assert [s.reason for s in steps[:2]] == ["detection.none"] * 2
-    assert all(s.estimate is None for s in steps[:2])
+    # nobody, nobody, the subject first seen (which way do they face?), then detected
+    assert [s.reason for s in steps[:3]] == ["detection.none"] * 2 + ["detection.heading"]
+    assert all(s.estimate is None for s in steps[:3])
     assert session.counters.skipped["detection.none"] == 2
-    first = steps[2]   # locks on the first frame set that shows the subject
+    first = steps[3]   # locks on the next frame set, the hull having moved 5 cm
     assert first.event == "initialised" and first.source == "detection"
     assert first.body_id == "b0" and first.new_body
-    assert [s.event for s in steps[3:]] == ["tracked"] * 7
-    assert session.state == "tracking" and session.counters.detections == 3
-    truth = [sequence.frame_set(f).ground_truth for f in frames[3:]]
-    errors = [error_3d(g, s.estimate.joints15).mean for g, s in zip(truth, steps[3:],
+    assert [s.event for s in steps[4:]] == ["tracked"] * 6
+    assert session.state == "tracking" and session.counters.detections == 4
+    truth = [sequence.frame_set(f).ground_truth for f in frames[4:]]
+    errors = [error_3d(g, s.estimate.joints15).mean for g, s in zip(truth, steps[4:],
                                                                         strict=True)]
     # measured (60 particles, seed 0): 88-126 mm per frame; from the ground truth 6-52
     assert np.mean(errors) < 140.0 and max(errors) < 180.0
@@ -147,7 +167,10 @@ def test_searching_state_and_keeping_up(sequence):
     assert session.state == "searching" and session.counters.detections == 1
     assert session.needs_pose
     # init source 'detect' ignores the ground truth the frame set carries
-    later = sequence.frame_set(sequence.frame_ids[3])
-    step = session.process(dataclasses.replace(later, stamp_ns=5 * 10**9))
+    # (the first sighting only fixes where the subject stands: detection.heading)
+    for k, stamp in ((3, 5 * 10**9), (6, 6 * 10**9)):
+        later = sequence.frame_set(sequence.frame_ids[k])
+        step = session.process(dataclasses.replace(later, stamp_ns=stamp))
+    assert session.counters.skipped["detection.heading"] == 1
     assert step.event == "initialised" and step.source == "detection"
     assert session.state == "tracking"
