@@ -54,13 +54,16 @@ def test_quick_start_locks_within_k_without_ground_truth(quick):
     print({k: start[k] for k in ("per_frame_mm", "gt_per_frame_mm", "events")})
     assert result["mode"] == "quick" and start["sequence"] == "walking"
     assert len(start["frames"]) == len(start["per_frame_mm"]) == init.QUICK_FRAME_SETS
-    # the session found the body itself: the first frame set initialised by detection
-    assert start["events"][0] == "initialised" and start["initialisations"] == 1
-    assert len(start["detection_s"]) == 1 and start["detection_s"][0] > 0
+    # the session found the body itself: skipped frame sets while the person had not yet
+    # moved far enough to show their heading (at most 2), then initialised by detection
+    first = start["events"].index("initialised")
+    assert first == start["heading_waits"] <= 2
+    assert set(start["events"][:first]) <= {"skipped"} and start["initialisations"] >= 1
+    assert len(start["detection_s"]) >= 1 and min(start["detection_s"]) > 0
     assert start["locked"] and 1 <= start["frame_sets_to_lock"] <= init.LOCK_WITHIN
     errors = np.array(start["per_frame_mm"], float)
     assert errors[start["frame_sets_to_lock"] - 1] < init.LOCK_MM
-    assert np.all(errors[:start["frame_sets_to_lock"] - 1] >= init.LOCK_MM)
+    assert not np.any(errors[:start["frame_sets_to_lock"] - 1] < init.LOCK_MM)  # NaN: none
     # the reference run started at the ground truth: no error at its init frame, then real
     gt = start["gt_per_frame_mm"]
     assert gt[0] is None and all(0 < e < init.LOCK_MM for e in gt[1:])
@@ -85,7 +88,9 @@ def test_quick_summary_goals_and_markdown(quick):
     s = result["summary"]
     assert s["start"]["cases"] == 1 and s["start"]["lock_rate"] == 1.0
     assert s["return"]["cases"] == 0 and s["return"]["reacquire_rate"] is None
-    assert s["detection"]["attempts"] == 1 and s["detection_empty"]["attempts"] == 24
+    start = next(r for r in result["runs"] if r["kind"] == "start")
+    assert s["detection"]["attempts"] == len(start["detection_s"])
+    assert s["detection_empty"]["attempts"] == 24
     names = [g["goal"] for g in result["goals"]]
     assert len(names) == 4 and names[0].startswith("lock (< 100 mm) within 5")
     assert result["goals"][0]["met"] is True

@@ -187,7 +187,9 @@ class AutoRun:
     """A run that got no ground truth: per frame set its event, error and detection time.
 
     ``errors_mm[i]``: mean 3D error of frame set ``i``'s estimate (NaN: no estimate, or no
-    ground truth to score it); ``detection_s``: every attempt's wall time, s.
+    ground truth to score it); ``detection_s``: the wall time (s) of every attempt that
+    scored poses; ``heading_waits``: attempts that saw a person but waited for them to move
+    (the session's heading from motion) and scored nothing.
     """
 
     events: list[str]
@@ -195,6 +197,7 @@ class AutoRun:
     body_ids: list[str]
     errors_mm: np.ndarray
     detection_s: list[float]
+    heading_waits: int
     track_losses: int
     seconds: float
 
@@ -212,7 +215,7 @@ def run_auto(sequence: Any, frames: Sequence[int], config: Any, apm: Any) -> Aut
     session.init_source, session.reacquire = "auto", True   # the node's policy
     truths: list[np.ndarray | None] = []
     detection_s: list[float] = []
-    attempts = 0
+    attempts = heading_waits = 0
 
     def frame_sets() -> Iterator[Any]:
         for f in frames:
@@ -220,11 +223,14 @@ def run_auto(sequence: Any, frames: Sequence[int], config: Any, apm: Any) -> Aut
             truths.append(fs.ground_truth)
             yield dataclasses.replace(fs, ground_truth=None)
 
-    def on_step(_step: Any) -> None:
-        nonlocal attempts
+    def on_step(step: Any) -> None:
+        nonlocal attempts, heading_waits
         if session.counters.detections > attempts:
             attempts = session.counters.detections
-            detection_s.append(float(session.counters.detection_seconds))
+            if step.reason == "detection.heading":   # hull only: no pose was scored
+                heading_waits += 1
+            else:
+                detection_s.append(float(session.counters.detection_seconds))
 
     result = pipeline.run(session, frame_sets(), on_step)
     errors = np.full(len(result.steps), np.nan)
@@ -232,7 +238,7 @@ def run_auto(sequence: Any, frames: Sequence[int], config: Any, apm: Any) -> Aut
         if step.estimate is not None and truth is not None:
             errors[i] = float(error_3d(truth, step.estimate.joints15).per_frame[0])
     return AutoRun([s.event for s in result.steps], [s.source for s in result.steps],
-                   [s.body_id for s in result.steps], errors, detection_s,
+                   [s.body_id for s in result.steps], errors, detection_s, heading_waits,
                    session.counters.track_losses, result.seconds)
 
 
@@ -306,6 +312,7 @@ def _start(case: Case, sequence: Any, config: Any, apm: Any) -> dict[str, Any]:
         "initialisations": auto.events.count("initialised"),
         "track_losses": auto.track_losses,
         "detection_s": [round(s, 4) for s in auto.detection_s],
+        "heading_waits": auto.heading_waits,
         "seconds": round(auto.seconds, 2),
     }
 
@@ -321,6 +328,7 @@ def _empty(case: Case, sequence: Any, config: Any, apm: Any) -> dict[str, Any]:
         "false_detections": auto.events.count("initialised"),
         "frame_sets_with_estimate": sum(e != "skipped" for e in auto.events),
         "detection_s": [round(s, 4) for s in auto.detection_s],
+        "heading_waits": auto.heading_waits,
         "seconds": round(auto.seconds, 2),
     }
 
@@ -352,6 +360,7 @@ def _return(case: Case, sequence: Any, config: Any, apm: Any) -> dict[str, Any]:
         "events": auto.events,
         "track_losses": auto.track_losses,
         "detection_s": [round(s, 4) for s in auto.detection_s],
+        "heading_waits": auto.heading_waits,
         "seconds": round(auto.seconds, 2),
     }
 
