@@ -61,6 +61,8 @@ HUMAN_DESCRIPTION = {
 # The child link of a joint is the joint's name, except the limb segments' revolute joints.
 CHILD = {f"{s}_r_shoulder": f"{s}_shoulder" for s in "lr"} | {
     f"{s}_r_hip": f"{s}_hip" for s in "lr"}
+
+
 def urdf_joints(params, shape):
     """Our 15 joints ``(N, 15, 3)`` as the URDF draws them from the published values."""
     urdf = Urdf(body_urdf(shape, BODY))
