@@ -33,7 +33,7 @@ $(MSGS_STAMP): $(MSGS_SRC) constraints.txt
 	@touch $(MSGS_STAMP)
 
 test: setup
-	$(VENV)/bin/ruff check hppf_ros test
+	$(VENV)/bin/ruff check hppf_ros test msgs
 	$(PY) -m pytest -q test
 
 # --force replaces only the report/ (and bench/) outputs an earlier run wrote (they carry
@@ -47,7 +47,7 @@ bench: setup
 	$(VENV)/bin/hppf bench accuracy --force --quick --json bench/accuracy-quick.json --report bench/accuracy-quick
 
 lint: setup
-	$(VENV)/bin/ruff check hppf_ros test
+	$(VENV)/bin/ruff check hppf_ros test msgs
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info

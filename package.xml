@@ -15,6 +15,10 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <!-- /tf, /humans/bodies/tracked and skeleton2d: the Python-only path builds these two
+       from msgs/ in make setup; a ROS install gets them from its distribution -->
+  <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>hri_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

@@ -26,7 +26,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 # The package's Python: what ``ament_flake8``/``ament_pep257`` would find from the package
 # directory, minus the data-only resources tree.
-LINT_PATHS = ["hppf_ros", "launch", "test", "setup.py"]
+LINT_PATHS = ["hppf_ros", "launch", "test", "setup.py", "msgs"]
 
 
 def ruff_settings() -> dict:

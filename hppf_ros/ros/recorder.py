@@ -98,6 +98,10 @@ class ResultRecorder:
 
     def _on_joints(self, msg: Any) -> None:
         stamp = header_stamp_ns(msg)
+        if not msg.poses:   # the node answers a frame set while searching: nobody there
+            with self._lock:
+                self.arrivals.setdefault(stamp, time.monotonic())
+            return
         joints = pose_array_to_joints(msg, self.joints_topic)
         with self._lock:
             self.joints[stamp] = joints
