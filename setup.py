@@ -63,6 +63,7 @@ setup(
             "hppf = hppf_ros.cli:main",
             "tracker_node = hppf_ros.ros.tracker_node:main",
             "bag_player = hppf_ros.ros.bag_player:main",
+            "fake_rig = hppf_ros.ros.fake_rig:main",
         ],
     },
 )

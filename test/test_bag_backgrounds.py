@@ -136,7 +136,7 @@ def test_background_of_the_wrong_size_writes_no_bag(tmp_path, capsys):
     small = root / "S2" / "Background" / "Background_1_(C2)" / "img_0002.png"
     assert cv2.imwrite(str(small), np.zeros((H - 2, W, 3), np.uint8))
     out = tmp_path / "bag"
-    assert _convert(root, out) == 1
+    assert _convert(root, out) == 2   # a user error: one line, exit 2 (was a ValueError traceback)
     err = capsys.readouterr().err
     assert "camera C2: background frame 1" in err and f"({H}, {W}, 3)" in err
     assert not out.exists()
