@@ -79,7 +79,7 @@ def test_quick_empty_room_has_no_false_detection(quick):
     frames = round(init.QUICK_EMPTY_SECONDS * 60)
     assert empty["frame_sets"] == frames == len(empty["frames"])
     assert empty["false_detections"] == 0 and empty["frame_sets_with_estimate"] == 0
-    assert len(empty["detection_s"]) == frames      # every frame set was searched
+    assert len(empty["empty_detection_s"]) == frames and not empty["detection_s"]  # all searched
     assert result["summary"]["empty"]["false_detections"] == 0
 
 

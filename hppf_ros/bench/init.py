@@ -187,9 +187,10 @@ class AutoRun:
     """A run that got no ground truth: per frame set its event, error and detection time.
 
     ``errors_mm[i]``: mean 3D error of frame set ``i``'s estimate (NaN: no estimate, or no
-    ground truth to score it); ``detection_s``: the wall time (s) of every attempt that
-    scored poses; ``heading_waits``: attempts that saw a person but waited for them to move
-    (the session's heading from motion) and scored nothing.
+    ground truth to score it); ``detection_s`` / ``empty_detection_s``: the wall time (s)
+    of every attempt on a frame set with / without the subject (an empty room has no
+    hull blob, so its attempts end early); ``heading_waits``: attempts that saw a person
+    but waited for them to move (the session's heading from motion) and scored nothing.
     """
 
     events: list[str]
@@ -197,6 +198,7 @@ class AutoRun:
     body_ids: list[str]
     errors_mm: np.ndarray
     detection_s: list[float]
+    empty_detection_s: list[float]
     heading_waits: int
     track_losses: int
     seconds: float
@@ -215,6 +217,7 @@ def run_auto(sequence: Any, frames: Sequence[int], config: Any, apm: Any) -> Aut
     session.init_source, session.reacquire = "auto", True   # the node's policy
     truths: list[np.ndarray | None] = []
     detection_s: list[float] = []
+    empty_s: list[float] = []
     attempts = heading_waits = 0
 
     def frame_sets() -> Iterator[Any]:
@@ -229,6 +232,8 @@ def run_auto(sequence: Any, frames: Sequence[int], config: Any, apm: Any) -> Aut
             attempts = session.counters.detections
             if step.reason == "detection.heading":   # hull only: no pose was scored
                 heading_waits += 1
+            elif truths[-1] is None:   # nobody there (or no ground truth to tell)
+                empty_s.append(float(session.counters.detection_seconds))
             else:
                 detection_s.append(float(session.counters.detection_seconds))
 
@@ -238,7 +243,7 @@ def run_auto(sequence: Any, frames: Sequence[int], config: Any, apm: Any) -> Aut
         if step.estimate is not None and truth is not None:
             errors[i] = float(error_3d(truth, step.estimate.joints15).per_frame[0])
     return AutoRun([s.event for s in result.steps], [s.source for s in result.steps],
-                   [s.body_id for s in result.steps], errors, detection_s, heading_waits,
+                   [s.body_id for s in result.steps], errors, detection_s, empty_s, heading_waits,
                    session.counters.track_losses, result.seconds)
 
 
@@ -312,6 +317,7 @@ def _start(case: Case, sequence: Any, config: Any, apm: Any) -> dict[str, Any]:
         "initialisations": auto.events.count("initialised"),
         "track_losses": auto.track_losses,
         "detection_s": [round(s, 4) for s in auto.detection_s],
+        "empty_detection_s": [round(s, 4) for s in auto.empty_detection_s],
         "heading_waits": auto.heading_waits,
         "seconds": round(auto.seconds, 2),
     }
@@ -328,6 +334,7 @@ def _empty(case: Case, sequence: Any, config: Any, apm: Any) -> dict[str, Any]:
         "false_detections": auto.events.count("initialised"),
         "frame_sets_with_estimate": sum(e != "skipped" for e in auto.events),
         "detection_s": [round(s, 4) for s in auto.detection_s],
+        "empty_detection_s": [round(s, 4) for s in auto.empty_detection_s],
         "heading_waits": auto.heading_waits,
         "seconds": round(auto.seconds, 2),
     }
@@ -360,6 +367,7 @@ def _return(case: Case, sequence: Any, config: Any, apm: Any) -> dict[str, Any]:
         "events": auto.events,
         "track_losses": auto.track_losses,
         "detection_s": [round(s, 4) for s in auto.detection_s],
+        "empty_detection_s": [round(s, 4) for s in auto.empty_detection_s],
         "heading_waits": auto.heading_waits,
         "seconds": round(auto.seconds, 2),
     }
@@ -417,9 +425,8 @@ def summarise(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "estimates_while_absent": sum(r["estimates_while_absent"] for r in returns),
             "new_body": sum(r["new_body"] for r in returns),
         },
-        # an empty room has no hull blob: its attempts end early and are timed apart
-        "detection": _times(s for r in starts + returns for s in r["detection_s"]),
-        "detection_empty": _times(s for r in empties for s in r["detection_s"]),
+        "detection": _times(s for r in runs for s in r["detection_s"]),
+        "detection_empty": _times(s for r in runs for s in r["empty_detection_s"]),
     }
 
 
