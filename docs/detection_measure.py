@@ -36,6 +36,8 @@ from hppf_ros.data.humaneva import HumanEvaSequence
 from hppf_ros.data.synth.cache import default_sequence
 from hppf_ros.evaluate import error_3d
 from hppf_ros.frame import CameraView
+from hppf_ros.model.fit import fit_shape
+from hppf_ros.model.shape import BodyShape
 from hppf_ros.session import TrackSession
 
 STARTS = (1, 31, 61, 91, 121)
@@ -48,6 +50,12 @@ def session(seq: HumanEvaSequence, seed: int, source: str) -> TrackSession:
     for cam in seq.camera_names:
         s.set_background(cam, list(seq.background(cam)))
     return s
+
+
+def shape_error_mm(seq: HumanEvaSequence, shape: BodyShape) -> np.ndarray:
+    """Absolute bone-length error (mm, per part) of ``shape`` against the walk's true one."""
+    true = fit_shape(np.array([seq.frame_set(f).ground_truth for f in seq.frame_ids[::3]]))
+    return 1e3 * np.abs(shape.lengths - true.lengths)
 
 
 def errors(seq: HumanEvaSequence, s: TrackSession, frames: list[int]) -> list[float]:
@@ -66,6 +74,11 @@ def main() -> int:
             cpu = time.process_time()
             det = errors(seq, s, frames)
             gt = errors(seq, session(seq, seed, "ground_truth"), frames)
+            # the ground-truth start with the detected body's shape: the shape's share
+            gt_shaped = session(seq, seed, "ground_truth")
+            gt_shaped.tracker.shape = s.tracker.shape
+            gt_det_shape = errors(seq, gt_shaped, frames)
+            shape_mm = shape_error_mm(seq, s.tracker.shape)
             below = [i for i, e in enumerate(det[:LOCK_WITHIN]) if e < LOCK_MM]
             lock = below[0] if below else None
             after = slice(1 if lock is None else lock + 1, None)
@@ -74,6 +87,9 @@ def main() -> int:
                          "run_cpu_s": time.process_time() - cpu,
                          "mean_after_lock_mm": float(np.nanmean(det[after])),
                          "gt_mean_same_frames_mm": float(np.nanmean(gt[after])),
+                         "gt_start_detected_shape_mm": float(np.nanmean(gt_det_shape[after])),
+                         "shape_error_mm": {"mean": float(shape_mm.mean()),
+                                            "max": float(shape_mm.max())},
                          "first_mm": det[0]})
             print(json.dumps(runs[-1]), file=sys.stderr)
     s = session(seq, 0, "detect")
@@ -105,6 +121,9 @@ def main() -> int:
         if locked else None,
         "gt_mean_mm": float(np.mean([r["gt_mean_same_frames_mm"] for r in locked]))
         if locked else None,
+        "gt_start_detected_shape_mm": float(np.mean(
+            [r["gt_start_detected_shape_mm"] for r in runs])),
+        "shape_error_mm_mean": float(np.mean([r["shape_error_mm"]["mean"] for r in runs])),
         "ratio_mean": float(np.mean(ratio)) if ratio else None,
         "empty_sets": 200, "false_detections": false,
         "empty_cpu_ms_mean": 1e3 * float(np.mean(cpus)),

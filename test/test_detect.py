@@ -38,6 +38,7 @@ from hppf_ros.detect import (
     ProportionError,
     bone_lengths,
     shape_from_stature,
+    stature_from_hull_top,
 )
 from hppf_ros.evaluate import error_3d
 from hppf_ros.frame import CameraView
@@ -97,15 +98,16 @@ def test_detection_finds_the_walker_at_every_start(sequence, tracker, detector):
         assert len(found.candidates) == 1, frame
         best = found.candidates[0]
         gt = fs.ground_truth
-        # measured: joints 66-142 mm mean (start 121 the worst), shape lengths 24-27 mm
-        # mean, 62 mm worst (a shin); without the heading the
-        # flipped starts were 357 and 235 mm
+        # measured: joints 57-147 mm mean (start 121 the worst), body length 3-55 mm
+        # off, shape lengths 16-23 mm mean, 39-53 mm worst (with the ankles' height left
+        # in the body length: 21-27 mean, 62 worst); without the heading the flipped
+        # starts were 357 and 235 mm
         assert np.linalg.norm(best.position_m[:2] - gt[0, :2]) < 0.08, frame
-        assert error_3d(gt, best.joints15).mean < 150.0, frame
-        assert abs(best.stature_m - true_length) < 0.1, frame
+        assert error_3d(gt, best.joints15).mean < 155.0, frame
+        assert abs(best.stature_m - true_length) < 0.07, frame
         assert 0.2 <= best.confidence <= 1.0
         error_mm = 1e3 * np.abs(best.shape.lengths - true.lengths)
-        assert error_mm.mean() < 30.0 and error_mm.max() < 70.0, frame
+        assert error_mm.mean() < 25.0 and error_mm.max() < 60.0, frame
 
 
 def test_an_empty_room_gives_no_candidate(sequence, tracker, detector):
@@ -122,6 +124,10 @@ def test_proportions_scale_with_stature():
     assert sum(short[k] for k in ("torso", "head", "left_thigh", "left_shin")) == \
         pytest.approx(1.5, abs=1e-3)
     assert shape_from_stature(1.8).lengths.sum() > shape_from_stature(1.5).lengths.sum()
+    # the hull's top stands on the ankles' height above the floor, not at the floor:
+    # length 1.60 m -> head top 0.9356 L above the ankles, ankles 0.039 of the top up
+    top = 0.9356 * 1.60 / (1 - 0.039)
+    assert stature_from_hull_top(top) == pytest.approx(1.60, abs=1e-3)
     with pytest.raises(ProportionError, match="stature 0.500 m"):
         bone_lengths(0.5)
 

@@ -33,7 +33,8 @@ limbs share their mean.
 The hull's top is the drawn head's top: the ``head`` joint stands ``crown_length`` (a
 fraction :data:`~hppf_ros.model.shape.CROWN_FRACTION` of the head bone) above it, and while
 walking the head joint is :data:`WALKING_HEAD_FRACTION` of ``L`` above the ankles (the same
-subjects' walks, median), so ``L = top / HULL_TOP_FRACTION``.
+subjects' walks, median) and the ankles ``ANKLE_HEIGHT_FRACTION`` of the top above the
+floor, so ``L = top (1 - ANKLE_HEIGHT_FRACTION) / HULL_TOP_FRACTION``.
 """
 
 from __future__ import annotations
@@ -85,5 +86,9 @@ def shape_from_stature(stature_m: float) -> BodyShape:
 
 
 def stature_from_hull_top(top_m: float) -> float:
-    """The body's length ``L`` (m) of a walker whose hull reaches ``top_m`` (docstring)."""
-    return top_m / HULL_TOP_FRACTION
+    """The body's length ``L`` (m) of a walker whose hull reaches ``top_m`` (docstring).
+
+    The hull's top is measured from the floor, the walking head height from the ankles:
+    the ankles' height (:data:`ANKLE_HEIGHT_FRACTION` of the top) comes off first.
+    """
+    return top_m * (1.0 - ANKLE_HEIGHT_FRACTION) / HULL_TOP_FRACTION
