@@ -154,29 +154,38 @@ def node_parameters(cameras: list[str], path: Path) -> Path:
     return path
 
 
-def replay(bag: Path, cameras: list[str], snapshot_stamp: int, stamps: list[int],
-           timeout_s: float, log: Callable[[str], None]) -> tuple[Any, float]:
-    """Node + lockstep player + recorder; returns the recorder and the replay seconds."""
+def start_recorder(cameras: list[str], snapshot_stamps: list[int],
+                   log: Callable[[str], None]) -> Any:
+    """A started ``ResultRecorder`` of the node's joints and ``cameras``' overlays.
+
+    The recorder's rclpy context (this process) receives overlay images, so it chooses its
+    transport as the node does; the settings are restored once it is created (Fast DDS
+    read them then), so children started later make their own choice.
+    """
     from hppf_ros.ros.recorder import ResultRecorder
 
-    params = node_parameters(cameras, bag.parent / "tracker_node.yaml")
     env = _ros_environment()
-    # the recorder's rclpy context (this process) receives overlay images, so it chooses its
-    # transport as the node does; the settings are restored once it is created (Fast DDS
-    # read them then), so children started later make their own choice
     keys = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION", dds.PROFILE_VARIABLE,
             dds.SHIPPED_MARK)
     saved = {k: os.environ.get(k) for k in keys}
     os.environ.update({k: env[k] for k in keys[:2]})
     try:
         log(f"recorder: {dds.configure_dds()}")
-        recorder = ResultRecorder(NODE_NAME, cameras, [snapshot_stamp]).start()
+        return ResultRecorder(NODE_NAME, cameras, snapshot_stamps).start()
     finally:
         for k, v in saved.items():
             if v is None:
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
+
+
+def replay(bag: Path, cameras: list[str], snapshot_stamp: int, stamps: list[int],
+           timeout_s: float, log: Callable[[str], None]) -> tuple[Any, float]:
+    """Node + lockstep player + recorder; returns the recorder and the replay seconds."""
+    params = node_parameters(cameras, bag.parent / "tracker_node.yaml")
+    env = _ros_environment()
+    recorder = start_recorder(cameras, [snapshot_stamp], log)
     node = subprocess.Popen([*console_script("tracker_node"), "--ros-args", "--params-file",
                              str(params)], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

@@ -117,12 +117,23 @@ class Tracker:
     # -- set-up ------------------------------------------------------------------------
 
     def set_background(self, camera: str, frames: object) -> None:
-        """Background frames of ``camera``, used from the next :meth:`initialise` on.
+        """Background frames of ``camera``: its Gaussian model from the next observation on.
 
         One set ``(N, H, W, 3)`` uint8 RGB (or a sequence of such frames), or a list of sets.
+        Before ``camera`` was first observed this only records the frames (its observer is
+        built with them). After, the camera's observer is replaced at once, so a running
+        track uses the Gaussian model from its next :meth:`step` without a
+        re-initialisation: background frames that reach a live node after tracking started
+        refine its model instead of holding tracking back. The model is learnt here, in the
+        caller's thread; the observer swap is one dict assignment, so a step running in
+        another thread observes each camera with one model or the other, never a mix.
+        ``ObserveError`` if the frames do not fit the camera's image size.
         """
+        old = self.observers.get(camera)
+        if old is not None:
+            self.observers[camera] = Observer(camera, self.config.observe, background=frames,
+                                              shape=old.shape)
         self._backgrounds[camera] = frames
-        self.observers.pop(camera, None)
 
     def _pose_params(self, pose: np.ndarray, shape: BodyShape | None
                      ) -> tuple[np.ndarray, BodyShape]:

@@ -64,7 +64,7 @@ def _check_outputs(args: argparse.Namespace, options: tuple[str, ...]) -> None:
 
 
 def register(subparsers: Any) -> None:
-    """Add ``bench`` with its ``speed``, ``accuracy`` and ``init`` subcommands."""
+    """Add ``bench`` with its ``speed``, ``accuracy``, ``init`` and ``node`` subcommands."""
     p = subparsers.add_parser("bench", help="speed and accuracy benchmarks",
                               description=__doc__,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -117,6 +117,14 @@ def register(subparsers: Any) -> None:
                    help="write a Markdown table here")
     i.add_argument("--force", action="store_true", help=_FORCE_HELP)
     i.set_defaults(func=run_init)
+
+    n = sub.add_parser("node", help="tracker_node against hppf track: rates, latency, memory")
+    n.add_argument("--frames", type=int, default=40, help="frame sets of the bag (default 40)")
+    n.add_argument("--repeat", type=int, default=1, help="runs on the same bag (default 1)")
+    n.add_argument("--no-live", action="store_true", help="skip the live (rate 1) replay")
+    n.add_argument("--json", type=Path, default=None, help="write the results here")
+    n.add_argument("--force", action="store_true", help=_FORCE_HELP)
+    n.set_defaults(func=run_node)
 
 
 def run_speed(args: argparse.Namespace) -> int:
@@ -203,4 +211,17 @@ def run_init(args: argparse.Namespace) -> int:
         atomic_write_json(args.json, result)
     if args.markdown:
         atomic_write_text(args.markdown, markdown(init.markdown_report(result)))
+    return 0
+
+
+def run_node(args: argparse.Namespace) -> int:
+    """Run the node bench (``hppf_ros.bench.node``), print one line per run, write JSON."""
+    from hppf_ros.bench import node
+    from hppf_ros.data.outputs import atomic_write_json
+
+    _check_outputs(args, ("json",))
+    result = node.run_node_bench(args.frames, args.repeat, live=not args.no_live)
+    print(node.text(result))
+    if args.json is not None:
+        atomic_write_json(args.json, result)
     return 0

@@ -26,6 +26,8 @@ import dataclasses
 from collections import deque
 from typing import Any
 
+import numpy as np
+
 #: Steps the latency and rate figures are taken over.
 WINDOW = 100
 
@@ -35,30 +37,60 @@ OK, WARN = b"\x00", b"\x01"  # diagnostic_msgs/DiagnosticStatus.OK and .WARN
 DETECTION_SKIPS = ("detection.none", "detection.busy", "detection.heading")
 
 
-class StepTimes:
-    """The last ``WINDOW`` steps: when each frame set arrived and when its outputs were out.
+#: A header stamp further than this from the node's clock is not on that clock [ns] (a bag
+#: replayed without ``/clock``): the latency is then taken from the set's arrival.
+STAMP_CLOCK_LIMIT_NS = 60 * 10**9
 
-    Times are monotonic seconds; the latency [ms] is arrival to published outputs, the rate
-    [Hz] the steps per second over the window.
+
+def percentile(values: list[float], q: float) -> float:
+    """The ``q``-th percentile (0-100, linear interpolation) of ``values``; nan if empty."""
+    return float(np.percentile(values, q)) if values else float("nan")
+
+
+class StepTimes:
+    """The last ``WINDOW`` steps: their latency and when each step's outputs were out.
+
+    The latency [ms] runs from the frame set's header stamp to its published outputs, on
+    the node's clock (the ROS clock: wall time from live cameras, bag time with
+    ``use_sim_time`` and a player's ``/clock``), which includes transport and
+    synchronisation. A stamp not on that clock (more than ``STAMP_CLOCK_LIMIT_NS`` away, or
+    in the future) falls back to the monotonic time since the set was complete at the node
+    (``latency_ms.from`` says which the last step used). The rate [Hz] is the steps per
+    second over the window.
     """
 
     def __init__(self, window: int = WINDOW) -> None:
         self._latencies_ms: deque[float] = deque(maxlen=window)
         self._done: deque[float] = deque(maxlen=window)
+        self._source = ""
 
-    def add(self, arrived_s: float, done_s: float) -> None:
-        """One step whose frame set arrived at ``arrived_s`` and was answered at ``done_s``."""
-        self._latencies_ms.append((done_s - arrived_s) * 1e3)
+    def add(self, arrived_s: float, done_s: float, stamp_ns: int | None = None,
+            clock_ns: int | None = None) -> None:
+        """One step: set complete at ``arrived_s``, answered at ``done_s`` (monotonic s).
+
+        ``stamp_ns``: the set's header stamp; ``clock_ns``: the node's clock when the step's
+        outputs were out.
+        """
+        age_ns = None if stamp_ns is None or clock_ns is None else clock_ns - stamp_ns
+        if age_ns is not None and 0 <= age_ns <= STAMP_CLOCK_LIMIT_NS:
+            self._latencies_ms.append(age_ns * 1e-6)
+            self._source = "stamp"
+        else:
+            self._latencies_ms.append((done_s - arrived_s) * 1e3)
+            self._source = "arrival"
         self._done.append(done_s)
 
     def values(self) -> list[tuple[str, str]]:
-        """``rate_hz``, ``latency_ms.last`` and ``latency_ms.max`` (``nan`` before a step)."""
+        """``rate_hz`` and ``latency_ms.{last,p50,p95,max,from}`` (``nan`` before a step)."""
         done, lat = list(self._done), list(self._latencies_ms)
         span = done[-1] - done[0] if len(done) > 1 else 0.0
         rate = (len(done) - 1) / span if span > 0 else 0.0
         return [("rate_hz", f"{rate:.3f}"),
                 ("latency_ms.last", f"{lat[-1]:.1f}" if lat else "nan"),
-                ("latency_ms.max", f"{max(lat):.1f}" if lat else "nan")]
+                ("latency_ms.p50", f"{percentile(lat, 50):.1f}"),
+                ("latency_ms.p95", f"{percentile(lat, 95):.1f}"),
+                ("latency_ms.max", f"{max(lat):.1f}" if lat else "nan"),
+                ("latency_ms.from", self._source)]
 
 
 @dataclasses.dataclass
@@ -87,6 +119,8 @@ class NodeSnapshot:
     missing: list[str] = dataclasses.field(default_factory=list)
     #: mean wall time of the session's detection attempts [s], None before the first
     detection_mean_s: float | None = None
+    #: from the first complete frame set to the first estimate published [s], None before
+    first_estimate_s: float | None = None
 
 
 def values(s: NodeSnapshot) -> list[tuple[str, str]]:
@@ -104,6 +138,8 @@ def values(s: NodeSnapshot) -> list[tuple[str, str]]:
         ("track_losses", str(c.track_losses)),
         ("restarts", str(c.restarts)),
         *s.times,
+        ("first_estimate_s", f"{s.first_estimate_s:.3f}" if s.first_estimate_s is not None
+         else "nan"),
         ("confidence", f"{s.confidence:.6g}" if s.confidence is not None else "nan"),
         ("stopped_inputs", ",".join(s.stopped)),
         ("cameras.missing", ",".join(s.missing)),

@@ -82,6 +82,9 @@ def background_topic(camera: str) -> str:
 
 #: A camera's background frames count as complete once none arrived for this long.
 BACKGROUND_SETTLE_S = 1.0
+#: A burst already delivered to the node's reader is taken back-to-back by the executor
+#: (milliseconds apart), so this much quiet means the frames held are all that arrived.
+BACKGROUND_QUIET_S = 0.1
 
 
 class BackgroundCollector:
@@ -144,10 +147,11 @@ class BackgroundCollector:
         self.version += 1
         self._repeated = None
 
-    def settled(self, now: float) -> bool:
-        """Whether the set has frames and none arrived for ``settle_s``."""
+    def settled(self, now: float, quiet_s: float | None = None) -> bool:
+        """Whether the set has frames and none arrived for ``quiet_s`` (default ``settle_s``)."""
+        quiet = self.settle_s if quiet_s is None else quiet_s
         return (bool(self.frames) and self._last_arrival is not None
-                and now - self._last_arrival >= self.settle_s)
+                and now - self._last_arrival >= quiet)
 
     @property
     def pending(self) -> int:

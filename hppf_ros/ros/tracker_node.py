@@ -51,15 +51,17 @@ steady clock, so with ``use_sim_time`` a paused ``/clock`` (a lock-step replay w
 this node) stops neither camera discovery, the synchroniser's time-outs nor diagnostics. Background
 model: the latched ``<cam>/background`` frames (reliable, transient-local; ``hppf
 humaneva2bag`` puts them in the bag, ``bag_player`` re-offers them) give that camera
-HumanEva's Gaussian model, the same as ``hppf track`` learns from the same bag; before
-(re)initialising the worker waits up to ``init.wait_s`` for them while the topic has a
-publisher, and takes a camera's set once no frame arrived for
-``inputs.BACKGROUND_SETTLE_S`` (a looping replay's re-publication of the same frames is no
-new set). A camera without them keeps the adaptive model (blind for its first
-``observe.adaptive_warmup_frames`` frame sets); frames arriving mid-track are used from the
-next (re)initialisation. ``/diagnostics`` ``background.<cam>`` says which model each camera
-uses. Initial pose: ``/ground_truth/joints`` of the frame set (matched by stamp, waited for
-up to ``init.wait_s`` while that topic has a publisher) when ``init.use_ground_truth``, else
+HumanEva's Gaussian model, the same as ``hppf track`` learns from the same bag. Only the
+first frame set waits for them, and briefly (``BACKGROUND_START_WAIT_S``: until the burst
+already delivered has been taken, which is all of it in a lock-step replay); a live feed
+starts at once with what arrived. Frames arriving later (a camera's set completes once no
+frame came for ``inputs.BACKGROUND_SETTLE_S``; a looping replay's re-publication of the same
+frames is no new set) are handed to the tracker before the next frame set, which uses them
+without a re-initialisation. A camera without them keeps the adaptive model (blind for its
+first ``observe.adaptive_warmup_frames`` frame sets). ``/diagnostics``
+``background.<cam>`` says which model each camera uses. Initial pose:
+``/ground_truth/joints`` of the frame set (matched by stamp, waited for up to
+``init.wait_s`` while that topic has a publisher) when ``init.use_ground_truth``, else
 the latched ``~/initial_pose`` (PoseArray, 15 joints), else the ``initial_pose`` parameter,
 else (``init.source`` auto or detect) the person detected in the images: while nobody is
 found the session is ``searching``, no body is published and ``~/joints`` answers the
@@ -112,12 +114,14 @@ from hppf_ros.data.messages import (
     image_to_array,
     pose_array_to_joints,
 )
+from hppf_ros.errors import HppfError
 from hppf_ros.frame import FrameSet
 from hppf_ros.joints import N_JOINTS
 from hppf_ros.model.kinematics import forward_kinematics
 from hppf_ros.ros import dds, diagnostics, outputs, qos
 from hppf_ros.ros.body_outputs import BodyOutputs
 from hppf_ros.ros.inputs import (
+    BACKGROUND_QUIET_S,
     TRANSPORTS,
     BackgroundCollector,
     CameraInput,
@@ -146,6 +150,8 @@ DISCOVERY_SETTLE_S = 1.0
 CAMERA_STOPPED_S = 2.0
 #: A stamp this much before the sequence's newest set restarts it even inside its span.
 JUMP_BACK_NS = 1_000_000_000
+#: The first frame set waits at most this long for announced background frames [s].
+BACKGROUND_START_WAIT_S = 0.5
 #: Period of the steady timer that lets the synchroniser give up on a late camera [s].
 SYNC_POLL_S = 0.02
 _GT_KEEP = 200
@@ -186,6 +192,9 @@ class TrackerNode(Node):
         self._last_message: dict[str, float] = {}
         self._overlay_pubs: dict[str, Any] = {}
         self._backgrounds: dict[str, BackgroundCollector] = {}
+        self._backgrounds_waited = False
+        self._first_set_s: float | None = None  # monotonic s: the first complete frame set
+        self._first_estimate_s: float | None = None  # from then to the first estimate out
 
         self.markers_pub = self.create_publisher(MarkerArray, "~/markers", qos.OUTPUT_QOS)
         self.joints_pub = self.create_publisher(PoseArray, "~/joints", qos.OUTPUT_QOS)
@@ -380,7 +389,10 @@ class TrackerNode(Node):
             return
         headers = {self.cameras[i]: (header_stamp_ns(im), im.header.frame_id)
                    for i, im in zip(present, images, strict=True)}
-        self._slot.put((frame_set, time.monotonic(), headers))
+        now = time.monotonic()
+        if self._first_set_s is None:
+            self._first_set_s = now
+        self._slot.put((frame_set, now, headers))
 
     def _on_extrinsics(self, msg: Any, cam: CameraInput) -> None:
         topic = self.resolve_topic_name(cam.extrinsics_topic)
@@ -444,9 +456,10 @@ class TrackerNode(Node):
                 self._skip("tracker_error", f"tracker failed on frame set "
                            f"{frame_set.stamp_ns}: {type(err).__name__}: {err}")
 
-    def _wait(self, ready: Any) -> bool:
-        """Poll ``ready()`` every 10 ms for up to ``init.wait_s``; its last answer."""
-        deadline = time.monotonic() + self.params.init_wait_s
+    def _wait(self, ready: Any, timeout_s: float | None = None) -> bool:
+        """Poll ``ready()`` every 10 ms for up to ``timeout_s`` (``init.wait_s``); its answer."""
+        deadline = time.monotonic() + (self.params.init_wait_s if timeout_s is None
+                                       else timeout_s)
         while not ready() and not self._slot.closed:
             if time.monotonic() >= deadline:
                 return False
@@ -473,42 +486,58 @@ class TrackerNode(Node):
                                                                     ground_truth=joints)
 
     def _use_backgrounds(self) -> None:
-        """Before (re)initialising: wait for announced background frames, hand new sets over.
+        """Hand new background sets to the session; only the first start waits, briefly.
 
-        The tracker learns its Gaussian model from them at initialisation. Waits up to
-        ``init.wait_s`` while a camera's ``<cam>/background`` has a publisher but its set
-        has not settled. A set already handed over is not given again, so a
-        re-initialisation keeps the models as they are (frames that joined a set late, or a
-        new set, are given at the next one).
+        The first frame set the node tracks waits (up to ``BACKGROUND_START_WAIT_S``, at
+        most ``init.wait_s``) until every camera whose ``<cam>/background`` has a publisher
+        holds frames and none came for ``inputs.BACKGROUND_QUIET_S``: a lock-step replay
+        delivered the whole burst before its first frame set, so the node starts with the
+        model ``hppf track`` learns from the same bag; a live feed whose frames are late
+        starts at once with what is there (the adaptive model for the others). After that
+        nothing waits: a set that changed and settled (``inputs.BACKGROUND_SETTLE_S``) is
+        handed over before the next frame set and the tracker swaps that camera's model
+        at once (``Tracker.set_background``), without a re-initialisation.
         """
-        waiting: list[str] = []
+        quiet_s = None
+        if not self._backgrounds_waited:
+            self._backgrounds_waited = True
+            quiet_s = BACKGROUND_QUIET_S
+            waiting: list[str] = []
 
-        def settled() -> bool:
-            announced = {cam: self.count_publishers(c.topic) > 0
-                         for cam, c in self._backgrounds.items()}
-            now = time.monotonic()
-            with self._lock:
-                waiting[:] = [cam for cam, c in self._backgrounds.items()
-                              if not c.settled(now) and (announced[cam] or c.frames)]
-            return not waiting
+            def quiet() -> bool:
+                announced = {cam: self.count_publishers(c.topic) > 0
+                             for cam, c in self._backgrounds.items()}
+                now = time.monotonic()
+                with self._lock:
+                    waiting[:] = [cam for cam, c in self._backgrounds.items()
+                                  if not c.settled(now, quiet_s)
+                                  and (announced[cam] or c.frames)]
+                return not waiting
 
-        if not self._wait(settled):
-            self.warn("background.wait", f"background frames of {waiting} not complete within "
-                      f"init.wait_s = {self.params.init_wait_s} s; using what arrived")
+            if not self._wait(quiet, min(BACKGROUND_START_WAIT_S, self.params.init_wait_s)):
+                self.log.info(f"background frames of {waiting} not complete "
+                              f"{BACKGROUND_START_WAIT_S:g} s after the first frame set: "
+                              f"tracking with what arrived, later frames refine the model")
+        now = time.monotonic()
         for cam, collector in self._backgrounds.items():
             with self._lock:
-                frames = collector.take()
-            if frames is not None:
+                frames = collector.take() if collector.settled(now, quiet_s) else None
+            if frames is None:
+                continue
+            try:
                 self.session.set_background(cam, frames)
-                self.log.info(f"camera {cam}: Gaussian background model from {len(frames)} "
-                              f"frame(s) of {collector.topic}")
+            except HppfError as err:  # e.g. frames of another size than the camera's images
+                self.warn(f"background.{cam}", f"{collector.topic}: {err} (background "
+                          f"frames ignored, the camera keeps its model)")
+                continue
+            self.log.info(f"camera {cam}: Gaussian background model from {len(frames)} "
+                          f"frame(s) of {collector.topic}")
 
     def _process(self, frame_set: FrameSet, arrived: float,
                  headers: dict[str, tuple[int, str]]) -> None:
         if self.params.init_use_ground_truth:
             frame_set = self._with_ground_truth(frame_set)
-        if self.session.needs_pose:
-            self._use_backgrounds()
+        self._use_backgrounds()
         attempts = self.session.counters.detections
         step = self.session.process(frame_set)
         with self._lock:
@@ -516,8 +545,7 @@ class TrackerNode(Node):
                 self._detection_total_s += self.session.counters.detection_seconds
         if step.estimate is None and step.reason.startswith("detection."):
             self._publish_nobody(frame_set.stamp_ns)
-            with self._lock:
-                self._times.add(arrived, time.monotonic())
+            self._answered(frame_set.stamp_ns, arrived)
             return
         if step.estimate is None:
             self.warn(step.reason, f"frame set {frame_set.stamp_ns}: no initial pose "
@@ -529,12 +557,19 @@ class TrackerNode(Node):
             self.log.info(f"body {step.body_id}: initialised from {step.source} at stamp "
                           f"{frame_set.stamp_ns}")
         self._publish(step, headers)
-        with self._lock:
-            self._times.add(arrived, time.monotonic())
+        self._answered(frame_set.stamp_ns, arrived, estimate=True)
         if self.session.state == "lost":
             self.warn("lost", f"body {step.body_id}: track lost at stamp {frame_set.stamp_ns} "
                       f"(confidence {step.estimate.confidence:.3g}); re-initialising with a "
                       f"new id")
+
+    def _answered(self, stamp_ns: int, arrived: float, estimate: bool = False) -> None:
+        """Record a published step: its latency, and the first estimate's delay."""
+        done, clock_ns = time.monotonic(), self.get_clock().now().nanoseconds
+        with self._lock:
+            self._times.add(arrived, done, stamp_ns, clock_ns)
+            if estimate and self._first_estimate_s is None and self._first_set_s is not None:
+                self._first_estimate_s = done - self._first_set_s
 
     def _reference_view(self, frame_set: FrameSet,
                         headers: dict[str, tuple[int, str]]) -> tuple[Any, int, str] | None:
@@ -625,6 +660,7 @@ class TrackerNode(Node):
                 missing=[self.cameras[c] for c in self.sync.absent_cameras()] if self.sync
                 else [],
                 backgrounds={cam: self._background_text(cam) for cam in self.cameras},
+                first_estimate_s=self._first_estimate_s,
                 detection_mean_s=(self._detection_total_s / session.counters.detections
                                   if session.counters.detections else None),
                 sync=self.sync.key_values(names) if self.sync else [])
@@ -661,7 +697,6 @@ def main(argv: list[str] | None = None) -> int:
     """
     from rclpy.exceptions import ParameterException
 
-    from hppf_ros.errors import HppfError
     from hppf_ros.ros.shutdown import Spinner, refuse, ros_session
 
     try:
