@@ -45,6 +45,7 @@ bench: setup
 	@mkdir -p bench
 	$(VENV)/bin/hppf bench speed --force --particles 100,200,500,1000 --cameras 4 --json bench/speed.json --markdown bench/speed.md
 	$(VENV)/bin/hppf bench accuracy --force --quick --json bench/accuracy-quick.json --report bench/accuracy-quick
+	$(VENV)/bin/hppf bench init --force --quick --json bench/init-quick.json --markdown bench/init-quick.md
 
 lint: setup
 	$(VENV)/bin/ruff check hppf_ros test msgs

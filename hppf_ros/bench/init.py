@@ -213,8 +213,8 @@ def run_auto(sequence: Any, frames: Sequence[int], config: Any, apm: Any) -> Aut
     from hppf_ros import pipeline
     from hppf_ros.evaluate.metrics import error_3d
 
-    session = build_session(config, sequence, apm)
-    session.init_source, session.reacquire = "auto", True   # the node's policy
+    session = build_session(config, sequence, apm, init_source="auto",
+                            reacquire=True)   # the node's policy
     truths: list[np.ndarray | None] = []
     detection_s: list[float] = []
     empty_s: list[float] = []

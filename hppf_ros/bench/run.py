@@ -75,13 +75,15 @@ def tracking_frames(sequence: Any, n_frames: int | None = None, step: int = FRAM
     return frames
 
 
-def build_session(config: TrackerConfig, sequence: Any, apm: Any = None) -> TrackSession:
-    """A session that starts at the ground truth, with the sequence's empty-room frames.
+def build_session(config: TrackerConfig, sequence: Any, apm: Any = None, *,
+                  init_source: str = "ground_truth", reacquire: bool = False) -> TrackSession:
+    """A session with the sequence's empty-room frames; by default it starts at the truth.
 
-    It never re-initialises after a loss: a benchmark counts lost frames, a restart at
-    the ground truth would hide them.
+    By default it never re-initialises after a loss: a benchmark counts lost frames, a
+    restart at the ground truth would hide them (``hppf bench init`` runs the node's policy,
+    ``init_source="auto"`` with ``reacquire``, on frame sets stripped of their truth).
     """
-    session = TrackSession(config, apm=apm, init_source="ground_truth", reacquire=False)
+    session = TrackSession(config, apm=apm, init_source=init_source, reacquire=reacquire)
     for cam in sequence.camera_names:
         session.set_background(cam, np.stack(list(sequence.background(cam))))
     return session
