@@ -159,6 +159,9 @@ def test_nested_topics_jitter_and_compressed_are_tracked(frame_sets, tmp_path):
                    tmp_path / "node.log")
     try:
         run(rig, node, range(12))
+        # /diagnostics is periodic: wait for the report that has seen the 12th set
+        rig.probe.wait_for(lambda m: m["/diagnostics"] and diagnostic_values(
+            m["/diagnostics"][-1]).get("sync.complete_sets") == "12", 10)
         values = rig.diagnostics()
     finally:
         code = node.stop()
