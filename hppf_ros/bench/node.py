@@ -19,10 +19,10 @@ first ``frames`` frame sets): ``hppf track`` (frame sets per second of its wall 
 the installed ``tracker_node`` fed by ``bag_player --lockstep`` (estimates per second
 received by a recorder over real DDS, between the first and the last), their ratio, then
 a live replay (``bag_player --rate 1 --clock``, the node on ``use_sim_time``, so the
-latency the node reports runs from the images' header stamps on the bag's clock): estimates
-per second, the node's ``first_estimate_s`` and ``latency_ms.p50/p95`` from its last
-``/diagnostics``, and the node's peak RSS (``VmHWM``) in each run. The machine is shared:
-repeat and quote ranges (``--repeat``).
+latency the node reports runs from the images' header stamps on the bag's clock; looped
+for ``live_s``): frame sets processed per second, the node's ``first_estimate_s`` and
+``latency_ms.p50/p95`` from its last ``/diagnostics``, and the node's peak RSS
+(``VmHWM``) in each run. The machine is shared: repeat and quote ranges (``--repeat``).
 """
 
 from __future__ import annotations
@@ -37,6 +37,8 @@ from typing import Any
 
 from hppf_ros.bench.machine import machine_info
 
+#: A live replay starts this long after the node (its start-up and warm-up are done) [s].
+LIVE_START_S = 6.0
 #: The player's ``/clock`` rate in live runs [Hz]: the latency's resolution is its period.
 CLOCK_HZ = 200.0
 
@@ -63,6 +65,8 @@ class DiagnosticsListener:
         from hppf_ros.ros import qos
 
         self.last: dict[str, str] = {}
+        #: (monotonic s, key/values) of every message received
+        self.history: list[tuple[float, dict[str, str]]] = []
         self._context = rclpy.Context()
         rclpy.init(context=self._context)
         self._node = rclpy.create_node("hppf_bench_node_diagnostics", context=self._context)
@@ -85,6 +89,7 @@ class DiagnosticsListener:
         for status in msg.status:
             if status.name.startswith("hppf_tracker"):
                 self.last = {kv.key: kv.value for kv in status.values}
+                self.history.append((time.monotonic(), self.last))
 
     def stop(self) -> None:
         """Shut the context down."""
@@ -112,50 +117,77 @@ def track_rate(bag: Path, params: Path) -> dict[str, Any]:
 
 
 def node_run(bag: Path, params: Path, cameras: list[str], stamps: list[int],
-             lockstep: bool, timeout_s: float = 600.0) -> dict[str, Any]:
-    """The node fed by ``bag_player`` (lock-step, or live at rate 1 with ``/clock``)."""
+             lockstep: bool, live_s: float = 10.0, timeout_s: float = 600.0
+             ) -> dict[str, Any]:
+    """The node fed by ``bag_player``: lock-step once, or live (rate 1, ``/clock``) looped.
+
+    Live, the bag loops for ``live_s`` seconds (the default walk lasts 2 s; every pass is one
+    cheap re-initialisation, ``restarts``), and the rate is the node's processed frame sets
+    per second from its first estimate to the end, from its ``/diagnostics``.
+    ``node_log_tail``: the node's last log lines when it answered nothing.
+    """
     from hppf_ros.demo import _ros_environment, _stop, console_script, start_recorder
 
     env = _ros_environment()
-    recorder = start_recorder(cameras[:0], [], print)
+    recorder = start_recorder([], [], print)
     listener = DiagnosticsListener()
     node_args = ["--ros-args", "--params-file", str(params), "-p", "diagnostics_period_s:=0.2"]
-    if not lockstep:
-        node_args += ["-p", "use_sim_time:=true"]
+    if not lockstep:  # a live camera set is known up front: no discovery second
+        node_args += ["-p", "use_sim_time:=true", "-p", f"cameras:=[{','.join(cameras)}]"]
+    log_file = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115 - closed below
     node = subprocess.Popen([*console_script("tracker_node"), *node_args], env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    player_args = ["--lockstep"] if lockstep else ["--clock", str(CLOCK_HZ)]
+                            stdout=log_file, stderr=subprocess.STDOUT)
+    player_cmd = [*console_script("bag_player"), str(bag)]
     rss: float | None = None
     try:
-        time.sleep(0.0 if lockstep else 3.0)  # live: the node is up before the replay
-        player = subprocess.run([*console_script("bag_player"), str(bag), *player_args],
-                                env=env, capture_output=True, text=True, timeout=timeout_s,
-                                check=False)
-        if player.returncode != 0:
-            raise RuntimeError(f"bag_player failed: {player.stderr[-2000:]}")
-        recorder.wait_for(stamps if lockstep else [], 10.0 if lockstep else 0.0)
+        if lockstep:
+            player = subprocess.run([*player_cmd, "--lockstep"], env=env, capture_output=True,
+                                    text=True, timeout=timeout_s, check=False)
+            if player.returncode != 0:
+                raise RuntimeError(f"bag_player failed: {player.stderr[-2000:]}")
+            recorder.wait_for(stamps, 10.0)
+        else:
+            time.sleep(LIVE_START_S)  # the node is up and warm, as it is for a live camera
+            looping = subprocess.Popen([*player_cmd, "--clock", str(CLOCK_HZ), "--loop"],
+                                       env=env, stdout=subprocess.DEVNULL,
+                                       stderr=subprocess.DEVNULL)
+            time.sleep(live_s)
+            _stop(looping, "bag_player", print)
         time.sleep(1.5)  # the node's last steps and a /diagnostics after them
         rss = _peak_rss_mb(node.pid)
         diag = dict(listener.last)
+        history = list(listener.history)
     finally:
         _stop(node, "tracker_node", print)
         listener.stop()
         recorder.stop()
-    times = sorted(recorder.arrivals.values())
-    fps = (len(times) - 1) / (times[-1] - times[0]) if len(times) > 1 else None
+    log_file.seek(0)
+    node_log = log_file.read().splitlines()
+    log_file.close()
 
     def number(key: str) -> float | None:
         value = diag.get(key)
         return None if value in (None, "nan") else float(value)
 
-    return {"answered": len(times), "of": len(stamps), "fps": fps,
+    if lockstep:
+        times = sorted(recorder.arrivals.values())
+        answered = len(times)
+        fps = (answered - 1) / (times[-1] - times[0]) if answered > 1 else None
+    else:
+        done = [(t, int(v["frame_sets.processed"])) for t, v in history]
+        started = [(t, n) for t, n in done if n > 0]
+        answered = done[-1][1] if done else 0
+        fps = ((started[-1][1] - started[0][1]) / (started[-1][0] - started[0][0])
+               if len(started) > 1 and started[-1][0] > started[0][0] else None)
+    return {"answered": answered, "of": len(stamps), "fps": fps,
             "first_estimate_s": number("first_estimate_s"),
             "latency_ms": {k: number(f"latency_ms.{k}") for k in ("p50", "p95", "max")},
             "latency_from": diag.get("latency_ms.from"),
             "dropped": number("frame_sets.dropped"),
-            "initialisations": number("initialisations"),
+            "initialisations": number("initialisations"), "restarts": number("restarts"),
             "backgrounds": {k: v for k, v in diag.items() if k.startswith("background.")},
-            "peak_rss_mb": rss}
+            "peak_rss_mb": rss,
+            "node_log_tail": node_log[-15:] if answered == 0 else []}
 
 
 def run_node_bench(frames: int = 40, repeat: int = 1, live: bool = True,

@@ -106,8 +106,9 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from visualization_msgs.msg import MarkerArray
 
+from hppf_ros.camera import Camera
 from hppf_ros.camera.extrinsics import camera_pose_from_transform, optical_frame_id
-from hppf_ros.config import ConfigError
+from hppf_ros.config import ConfigError, TrackerConfig
 from hppf_ros.data.messages import (
     MessageError,
     header_stamp_ns,
@@ -115,9 +116,11 @@ from hppf_ros.data.messages import (
     pose_array_to_joints,
 )
 from hppf_ros.errors import HppfError
-from hppf_ros.frame import FrameSet
+from hppf_ros.frame import CameraView, FrameSet
 from hppf_ros.joints import N_JOINTS
 from hppf_ros.model.kinematics import forward_kinematics
+from hppf_ros.model.params import N_PARAMS, PARAM_INDEX
+from hppf_ros.model.shape import BodyShape
 from hppf_ros.ros import dds, diagnostics, outputs, qos
 from hppf_ros.ros.body_outputs import BodyOutputs
 from hppf_ros.ros.inputs import (
@@ -141,6 +144,7 @@ from hppf_ros.ros.sync import (
     SyncedSet,
 )
 from hppf_ros.session import Step, TrackSession
+from hppf_ros.tracker import Tracker
 
 NODE_NAME = "hppf_tracker"
 GROUND_TRUTH_TOPIC = "/ground_truth/joints"
@@ -156,6 +160,39 @@ BACKGROUND_START_WAIT_S = 0.5
 SYNC_POLL_S = 0.02
 _GT_KEEP = 200
 _IMAGE_TOPIC = re.compile(r"^/([^/]+)/image_raw$")
+
+
+def warm_up(config: TrackerConfig) -> float:
+    """Run a throw-away tracker on a tiny made-up scene; the seconds it took.
+
+    The first tracker step of a process pays for loading numba's compiled loops from their
+    cache and for numba's own start-up (~0.9 s here), which a live node would otherwise add
+    to its first estimate. The scene (two 96x72 cameras, a block of colour, one camera with
+    a Gaussian background, 8 particles) reaches every compiled loop with the argument types
+    of real frames. Its tracker has its own random generator, so the node's estimates do not
+    change.
+    """
+    start = time.perf_counter()
+    width, height = 96, 72
+    cameras = [Camera.look_at(f"warm_up{k}", np.array([4.0 * np.cos(a), 4.0 * np.sin(a), 1.5]),
+                              np.array([0.0, 0.0, 1.0]), width, height, 110.0, 110.0,
+                              width / 2, height / 2)
+               for k, a in enumerate((0.3, 1.9))]
+    room = np.random.default_rng(0).integers(40, 200, (height, width, 3), dtype=np.uint8)
+    image = room.copy()
+    image[20:60, 40:56] = (200, 60, 60)
+    tracker = Tracker(dataclasses.replace(config, particles=8))
+    tracker.set_background(cameras[0].name, room[None].repeat(3, axis=0))
+    params = np.zeros(N_PARAMS)
+    params[PARAM_INDEX["root_z"]] = 0.95
+    for stamp in range(3):
+        frame_set = FrameSet(stamp_ns=stamp, views=[CameraView(c.name, c, image)
+                                                    for c in cameras])
+        if stamp == 0:
+            tracker.initialise(frame_set, params, shape=BodyShape.default())
+        else:
+            tracker.step(frame_set)
+    return time.perf_counter() - start
 
 
 class TrackerNode(Node):
@@ -443,6 +480,11 @@ class TrackerNode(Node):
     # ---------------------------------------------------------------- the worker
 
     def _run(self) -> None:
+        try:
+            self.log.info(f"warm-up: {warm_up(self.config):.2f} s (compiled loops loaded)")
+        except Exception as err:  # noqa: BLE001 - only the first estimate is slower without
+            self.log.warning(f"warm-up failed ({type(err).__name__}: {err}); the first "
+                             f"frame set pays for loading the compiled loops")
         while not self._slot.closed:
             item = self._slot.take(timeout_s=0.2)
             if item is None:
