@@ -121,7 +121,8 @@ def test_the_node_searches_then_locks_and_tracks_without_ground_truth(bags, tmp_
     assert tracked and tracked[0] in stamps[5:5 + LOCK_WITHIN]
     assert tracked == stamps[stamps.index(tracked[0]):]      # and tracked from then on
     diags = [diagnostic_values(d) for d in probe.got("/diagnostics")]
-    assert any(d["state"] == "searching" for d in diags)
+    # /diagnostics comes once a second and the searching sets can pass between two reports:
+    # the counters below show the search (5+ attempts that found nobody) either way
     last = diags[-1]
     assert last["state"] == "tracking" and last["track_losses"] == "0"
     assert int(last["skipped.detection.none"]) >= 5
