@@ -29,6 +29,7 @@ from rclpy.duration import Duration
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_testing import Probe, Process, diagnostic_values, make_synthetic_bag, node_command
 from ros_testing import stamp_ns as msg_stamp_ns
+from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
 from hppf_ros.data.bag.reader import BagReader
@@ -60,7 +61,7 @@ def namespace(cam: str) -> str:
 class Rig:
     """Publishes the frame sets as a rig's drivers would, and the node's probe."""
 
-    def __init__(self, frame_sets, compressed=("C3",)) -> None:
+    def __init__(self, frame_sets, compressed=("C3",), tf_chain=False) -> None:
         self.frame_sets = frame_sets
         self.compressed = compressed
         self.probe = Probe("rig_probe")
@@ -76,10 +77,19 @@ class Rig:
                 self.pubs[cam] = self.probe.publisher(Image, f"{ns}/image_raw", RELIABLE)
             self.pubs[cam + "/info"] = self.probe.publisher(CameraInfo, f"{ns}/camera_info",
                                                             RELIABLE)
+            if tf_chain:
+                continue
             ext = self.probe.publisher(TransformStamped, f"{ns}/extrinsics", qos.LATCHED_QOS)
             ext.publish(fill_message(TransformStamped(), transform_fields(
                 frame_sets[0].view(cam).camera, 0, "world", f"{cam.lower()}_optical_frame")))
             self.pubs[cam + "/extrinsics"] = ext
+        if tf_chain:
+            from tf2_msgs.msg import TFMessage
+
+            tf = self.probe.publisher(TFMessage, "/tf_static", qos.TF_STATIC_LISTENER_QOS)
+            tf.publish(TFMessage(transforms=[
+                t for cam in CAMS for t in tf_chain_of(frame_sets[0].view(cam).camera, cam)]))
+            self.pubs["/tf_static"] = tf
 
     def params(self, tmp_path, **extra):
         fs0 = self.frame_sets[0]
@@ -139,9 +149,40 @@ class Rig:
         """Every input matched and the latched extrinsics acknowledged by the node."""
         assert self.probe.wait_for(lambda m: all(p.get_subscription_count() > 0
                                                  for p in self.pubs.values()), 30), node.output()
-        for cam in CAMS:
-            assert self.pubs[cam + "/extrinsics"].wait_for_all_acked(Duration(seconds=10))
+        for name, pub in self.pubs.items():
+            if name.endswith("extrinsics") or name == "/tf_static":
+                assert pub.wait_for_all_acked(Duration(seconds=10))
         self.probe.wait_for(lambda m: False, 0.3)  # acknowledged; the callback runs next
+
+
+def _transform(parent: str, child: str, rotation: Rotation, translation) -> TransformStamped:
+    msg = TransformStamped()
+    msg.header.frame_id, msg.child_frame_id = parent, child
+    t, q = msg.transform.translation, msg.transform.rotation
+    t.x, t.y, t.z = (float(v) for v in translation)
+    q.x, q.y, q.z, q.w = (float(v) for v in rotation.as_quat())
+    return msg
+
+
+def tf_chain_of(camera, cam: str) -> list[TransformStamped]:
+    """``world -> rig_link -> <cam>_link -> <cam>_optical_frame``, composing to the camera's pose.
+
+    The first two links are arbitrary (a rig mount and a camera body); the last one is what
+    is left of the camera's world pose (``R``, ``t`` map world to camera: the optical frame's
+    pose in the world is ``R.T``, ``-R.T t``).
+    """
+    pose_r = Rotation.from_matrix(camera.R.T)
+    pose_t = -camera.R.T @ camera.t
+    mount_r, mount_t = Rotation.from_euler("zyx", [0.3, -0.1, 0.05]), np.array([0.5, -0.2, 1.0])
+    body_r = Rotation.from_euler("zyx", [float(CAMS.index(cam)) - 1.5, 0.2, 0.0])
+    body_t = np.array([0.1 * CAMS.index(cam), 0.3, 0.2])
+    link_r, link_t = mount_r * body_r, mount_r.apply(body_t) + mount_t
+    optical_r = link_r.inv() * pose_r
+    optical_t = link_r.inv().apply(pose_t - link_t)
+    link = f"{cam.lower()}_link"
+    return [_transform("world", "rig_link", mount_r, mount_t),
+            _transform("rig_link", link, body_r, body_t),
+            _transform(link, f"{cam.lower()}_optical_frame", optical_r, optical_t)]
 
 
 def run(rig, node, sets, cams_of=lambda k: CAMS, check=None):
@@ -211,3 +252,23 @@ def test_camera_outage_goes_on_reports_and_takes_it_back(frame_sets, tmp_path):
     errors = rig.error_mm()
     assert sorted(errors) == list(range(n))
     print("mean joint error [mm]:", np.mean(list(errors.values())))
+
+
+def test_extrinsics_from_a_tf_chain_on_tf_static(frame_sets, tmp_path):
+    pytest.importorskip("tf2_msgs.msg", reason="tf2_msgs is built by make setup (msgs/)")
+    rig = Rig(frame_sets, compressed=(), tf_chain=True)
+    node = Process(node_command("--ros-args", "--params-file", str(rig.params(tmp_path))),
+                   tmp_path / "node.log")
+    try:
+        run(rig, node, range(4))
+    finally:
+        code = node.stop()
+        rig.probe.close()
+    assert code == 0, node.output()
+    errors = rig.error_mm()
+    print("TF chain: mean joint error per frame set [mm]:", errors)
+    # the same sets as with the direct extrinsics: tracked from the start, so the chain of
+    # three transforms gave each camera its pose
+    assert sorted(errors) == [0, 1, 2, 3] and max(errors.values()) < 100.0, errors
+    assert "extrinsics" not in "".join(
+        line for line in node.output().splitlines() if "WARN" in line), node.output()
