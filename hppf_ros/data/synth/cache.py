@@ -57,7 +57,9 @@ def cache_key(clip: str, seed: int, params: SynthParams) -> str:
     """Hash of everything that determines the rendered files.
 
     The parameters enter as :func:`~hppf_ros.data.synth.writer.params_record`, which leaves
-    out an empty ``absent_s``: only a sequence with absence gets a new parameter record.
+    out an empty ``absent_s`` and ``imaging``: only a sequence with them gets a new
+    parameter record. ``imaging.py`` is hashed only for sequences that use it, so tuning
+    the realistic effects leaves the clean sequences' cache in place.
     """
     from hppf_ros.data.synth.writer import params_record
 
@@ -65,6 +67,8 @@ def cache_key(clip: str, seed: int, params: SynthParams) -> str:
     h.update(json.dumps({"clip": clip, "seed": seed, "version": __version__,
                          "params": params_record(params)}, sort_keys=True).encode())
     for src in sorted(Path(__file__).parent.glob("*.py")):
+        if src.name == "imaging.py" and params.imaging is None:
+            continue
         h.update(src.name.encode())
         h.update(src.read_bytes())
     return h.hexdigest()[:16]

@@ -64,6 +64,7 @@ from hppf_ros.data.clips import Clip
 from hppf_ros.data.humaneva.sync import VIDEO_RATE_HZ, OffsetFile, write_ofs
 from hppf_ros.data.humaneva.write import write_mocap_mat, write_mp
 from hppf_ros.data.synth.body import BodyGeometry, BodyShape, build_body
+from hppf_ros.data.synth.imaging import Drift, Floor, ImagingParams, expose, render_realistic
 from hppf_ros.data.synth.markers import MocapTrials, synthesise_mocap
 from hppf_ros.data.synth.render import CameraRays, add_sensor_noise, render_body
 from hppf_ros.data.synth.rig import RigSpec, check_visibility, fit_rig
@@ -98,17 +99,21 @@ class SynthParams:
     png_compression: int = 1
     #: Windows ``(start, end)`` of sequence time, s, in which the subject is absent.
     absent_s: tuple[tuple[float, float], ...] = ()
+    #: Realistic imaging (shadow, blur, drift, shot noise, JPEG); None: clean frames.
+    imaging: ImagingParams | None = None
 
 
 def params_record(params: SynthParams) -> dict:
     """``params`` as JSON-ready data: the cache key's and the manifest's view of them.
 
-    ``absent_s`` appears only when set, so a sequence without absence has the record (and
-    hence the cache folder and the manifest bytes) it had before absence existed.
+    ``absent_s`` and ``imaging`` appear only when set, so a sequence without them has the
+    record (and hence the cache folder and the manifest bytes) it had before they existed.
     """
     record = dataclasses.asdict(params)
     if not params.absent_s:
         del record["absent_s"]
+    if params.imaging is None:
+        del record["imaging"]
     return record
 
 
@@ -258,6 +263,34 @@ def plan_sequence(clip: Clip, params: SynthParams, rng: np.random.Generator) -> 
     )
 
 
+class _CameraImaging:
+    """One camera's frames: clean (ray cast + Gaussian noise) or with realistic imaging.
+
+    The clean path draws from ``rng`` exactly as before imaging existed (same bytes); the
+    realistic one first spawns the camera's drift generator from it.
+    """
+
+    def __init__(self, view: CameraRays, plan: SynthPlan, rng: np.random.Generator) -> None:
+        self.view, self.plan, self.rng = view, plan, rng
+        self.background, self.depth = plan.scene.render(view)
+        self.imaging = plan.params.imaging
+        if self.imaging is not None:
+            self.floor = Floor.of(view, self.depth)
+            self.drift = Drift.sample(self.imaging, rng.spawn(1)[0])
+
+    def frame(self, row: int | None, t_s: float) -> np.ndarray:
+        """8-bit RGB of mocap row ``row`` (None: the empty room) at sequence time ``t_s``."""
+        plan, im = self.plan, self.imaging
+        if im is None:
+            image = self.background if row is None else render_body(
+                self.view, plan.body, plan.shape.palette, row, self.background, self.depth)[0]
+            return add_sensor_noise(image, plan.params.noise_sigma, self.rng)
+        image = self.background if row is None else render_realistic(
+            self.view, self.floor, plan.body, plan.shape.palette, row, self.background,
+            self.depth, im, MOCAP_RATE_HZ)
+        return expose(image, self.drift.gains(t_s), im, self.rng)
+
+
 def write_sequence(clip: Clip, root: str | Path, params: SynthParams,
                    rng: np.random.Generator, force: bool = False,
                    progress: Callable[[str], None] | None = None) -> SynthResult:
@@ -285,20 +318,19 @@ def write_sequence(clip: Clip, root: str | Path, params: SynthParams,
         cams = plan.cameras
         for cam, cam_rng in zip(cams, plan.noise_rng.spawn(len(cams)), strict=True):
             view = CameraRays.of(cam)
-            background, depth = plan.scene.render(view)
+            camera = _CameraImaging(view, plan, cam_rng)
             bg_dir = tmp / "Background" / f"Background_1_({cam.name})"
             bg_dir.mkdir(parents=True)
             for b in range(params.n_background):
+                # background frames are taken before the sequence (drift at negative times)
                 _write_png(bg_dir / f"{params.image_prefix}{b + 1:0{digits}d}.png",
-                           add_sensor_noise(background, params.noise_sigma, cam_rng),
+                           camera.frame(None, (b - params.n_background) / VIDEO_RATE_HZ),
                            params.png_compression)
             img_dir = tmp / "Image_Data" / _sequence_dirname(params, cam.name)
             img_dir.mkdir(parents=True)
             for f in range(n):
-                image = background if plan.absent[f] else render_body(
-                    view, plan.body, plan.shape.palette, 2 * f, background, depth)[0]
                 _write_png(img_dir / f"{params.image_prefix}{f + 1:0{digits}d}.png",
-                           add_sensor_noise(image, params.noise_sigma, cam_rng),
+                           camera.frame(None if plan.absent[f] else 2 * f, f / VIDEO_RATE_HZ),
                            params.png_compression)
             if progress is not None:
                 progress(f"{cam.name}: {n} frames, {params.n_background} background frames")
