@@ -23,6 +23,10 @@ the mocap files through the toolbox conversion; see ``hppf_ros.data.synth.marker
 ``--absent 0:1.5,6:8`` takes the subject out of the capture volume for those windows of
 sequence time (seconds from the first frame): the frames show the empty room and have no
 ground truth (the subject not yet there at the start, or walking out and back in).
+
+``--realistic`` images the scene as a real camera would (``hppf_ros.data.synth.imaging``):
+the subject's shadow on the floor, motion blur, exposure and white-balance drift, shot and
+read noise, JPEG compression; the sizes are in docs/synthetic-imaging.md.
 """
 
 from __future__ import annotations
@@ -70,6 +74,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--absent", type=absent_windows, default=(), metavar="A:B[,A:B...]",
                    help="windows of sequence time, s, with the subject out of view: empty "
                         "room, no ground truth (e.g. 0:1.5,6:8)")
+    p.add_argument("--realistic", action="store_true",
+                   help="realistic imaging: floor shadow, motion blur, exposure/white-balance "
+                        "drift, shot+read noise, JPEG q75 (default: clean frames)")
     p.add_argument("--force", action="store_true",
                    help="replace an existing <out>/<subject> once the new one is complete "
                         "(only one hppf synth wrote)")
@@ -86,6 +93,7 @@ def run(args: argparse.Namespace) -> int:
 
     from hppf_ros.data.clips import load_clip
     from hppf_ros.data.outputs import check_output, mark_directory
+    from hppf_ros.data.synth.imaging import ImagingParams
     from hppf_ros.data.synth.rig import RigSpec
     from hppf_ros.data.synth.writer import SynthParams, write_sequence
 
@@ -95,6 +103,7 @@ def run(args: argparse.Namespace) -> int:
     params = SynthParams(
         subject=args.subject, action=args.action, trial=args.trial,
         start_s=args.start, seconds=args.seconds, absent_s=args.absent,
+        imaging=ImagingParams() if args.realistic else None,
         rig=dataclasses.replace(RigSpec(), n_cameras=args.cameras, width=args.width,
                                 height=args.height),
     )

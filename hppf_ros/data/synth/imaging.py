@@ -198,14 +198,19 @@ def render_realistic(view: CameraRays, floor: Floor, body: BodyGeometry, palette
     return acc / params.blur_subframes
 
 
-def expose(image: np.ndarray, gains: np.ndarray, params: ImagingParams,
-           rng: np.random.Generator) -> np.ndarray:
-    """8-bit frame from float RGB: drift gains, shot + read noise, quantisation, JPEG."""
+def sense(image: np.ndarray, gains: np.ndarray, params: ImagingParams,
+          rng: np.random.Generator) -> np.ndarray:
+    """8-bit sensor output from float RGB: drift gains, shot + read noise, quantisation."""
     level = np.clip(image * gains * 255.0, 0.0, 255.0)
     sigma = np.sqrt(params.read_noise ** 2 + params.shot_noise_gain * level)
     noisy = level + rng.standard_normal(image.shape, dtype=np.float32) * sigma
-    return jpeg_roundtrip(np.clip(np.rint(noisy), 0, 255).astype(np.uint8),
-                          params.jpeg_quality)
+    return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+
+
+def expose(image: np.ndarray, gains: np.ndarray, params: ImagingParams,
+           rng: np.random.Generator) -> np.ndarray:
+    """The frame as delivered: :func:`sense`, then the JPEG round trip."""
+    return jpeg_roundtrip(sense(image, gains, params, rng), params.jpeg_quality)
 
 
 def jpeg_roundtrip(rgb: np.ndarray, quality: int) -> np.ndarray:
