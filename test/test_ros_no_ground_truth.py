@@ -45,9 +45,10 @@ JOINTS = "/hppf_tracker/joints"
 ABSENT_S = 0.25
 #: Frame sets after the subject's return within which the node must have locked.
 LOCK_WITHIN = 5
-#: Mean joint error over the tracked frame sets, mm (measured 55.8 mean, 75.8 max over the
-#: 18 tracked sets; the detection-started tracker is 2-3x the ground-truth-started one).
-ERROR_BOUND_MM = 100.0
+#: Mean joint error over the tracked frame sets, mm (measured 45.9 mean, 56.1 max over the
+#: 18 tracked sets since the body length leaves out the ankles' height; 55.8 and 75.8
+#: before; the detection-started tracker is ~2x the ground-truth-started one).
+ERROR_BOUND_MM = 70.0
 
 
 def strip_ground_truth(src, dst) -> None:
