@@ -151,9 +151,9 @@ def test_absence_changes_only_the_window_frames_mocap_and_manifest(pair):
 
 def test_cache_key_changes_only_with_absence():
     record = params_record(SynthParams())
-    assert "absent_s" not in record
+    assert "absent_s" not in record and "imaging" not in record
     assert record == {k: v for k, v in dataclasses.asdict(SynthParams()).items()
-                      if k != "absent_s"}
+                      if k not in ("absent_s", "imaging")}
     key = cache_key(CLIP, 0, SynthParams())
     assert cache_key(CLIP, 0, SynthParams(absent_s=())) == key
     assert cache_key(CLIP, 0, SynthParams(absent_s=((0.0, 1.0),))) != key
