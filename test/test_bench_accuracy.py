@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 
 import cv2
+import numpy as np
 import pytest
 
 from hppf_ros.bench import accuracy
@@ -97,12 +98,17 @@ def test_full_plan_layout_and_sharing():
     plan = accuracy.full_plan(seeds=3)
     counts = {k: len(v) for k, v in plan.experiments.items()}
     assert counts == {"motion": 4 * 3 * 3, "particles": 5 * 3 * 3, "cameras": 4 * 3 * 3,
-                      "sequences": 3 * 3 * 3}
+                      "sequences": 3 * 3 * 3, "imaging": 3 * 2 * 3, "long": 2 * 3}
     # shared runs are run once: walking HPPF at budget 200, C=80, D=3, 4 cameras is in
-    # motion, particles and sequences (2 x 3 seeds extra); APF and SIR at that budget in
-    # particles and sequences (2 filters x 3 seeds extra)
+    # motion, particles, sequences and imaging (3 x 3 seeds extra); APF and SIR at that
+    # budget in particles and sequences (2 filters x 3 seeds extra); the clean jogging and
+    # punching HPPF runs in sequences and imaging (2 x 3 seeds extra)
     runs = plan.runs()
-    assert len(runs) == sum(counts.values()) - 2 * 3 - 2 * 3
+    assert len(runs) == sum(counts.values()) - 3 * 3 - 2 * 3 - 2 * 3
+    # the clean runs keep the keys (and hence the journalled results) they had
+    assert "walking|C1+C2+C3+C4|hppf|B200|C80|D3|s0|fNone|heldout" in {r.key for r in runs}
+    assert accuracy.test_clips("walking-long")[0] == "cmu_07_01_walk"
+    assert accuracy.test_clips("punching+realistic") == ("cmu_02_05_punch",)
     assert len({r.key for r in runs}) == len(runs)
     with pytest.raises(ValueError, match="seeds"):
         accuracy.full_plan(seeds=0)
@@ -133,3 +139,44 @@ def test_goals_from_cells():
 def test_cli_unknown_experiment(capsys):
     assert main(["bench", "accuracy", "--only", "tables"]) == 2
     assert "unknown experiments ['tables']" in capsys.readouterr().err
+
+
+def test_worst_stretch_and_condition_goals():
+    # 60 frames at 50 mm with a 2 s (40-frame) stretch at 90 mm inside, one missing frame
+    per_frame = [50.0] * 10 + [90.0] * 40 + [50.0] * 10
+    per_frame[5] = None
+    assert accuracy.worst_stretch_mm([{"per_frame_3d_mm": per_frame}]) == 90.0
+    assert accuracy.worst_stretch_mm([{"per_frame_3d_mm": [1.0] * 39}]) is None
+    cells = [dict(experiment="imaging", sequence="walking", abs_mean=40.0),
+             dict(experiment="imaging", sequence="walking+realistic", abs_mean=48.0),
+             dict(experiment="long", sequence="walking-long", abs_mean=44.0, frames=300,
+                  worst_2s_mm=85.0)]
+    g = {x["goal"]: x for x in accuracy.condition_goals(cells)}
+    real = g["realistic imaging vs clean, walking (HPPF, 200, 4 cameras)"]
+    assert not real["met"] and real["reached"].startswith("1.20 x") and real["gap"] == "0.05 x"
+    long = g["full length vs short, walking-long (300 frames)"]
+    assert long["met"] and long["reached"].startswith("1.10 x")
+    stretch = g["no 2 s stretch above 80 mm, walking-long"]
+    assert not stretch["met"] and stretch["gap"] == "5.0 mm"
+
+
+def test_long_walk_joins_the_root_path_and_stays_in_the_room():
+    from hppf_ros.data.clips import concatenate_clips, load_clip
+
+    names = accuracy.LONG_SEQUENCES["walking-long"][0]
+    clips = [load_clip(n) for n in names]
+    joined = concatenate_clips(clips, "walking-long",
+                               accuracy.LONG_SEQUENCES["walking-long"][1])
+    assert joined.seconds >= 15.0
+    pelvis = joined.joints15[:, 0, :2]
+    joins = np.cumsum([c.n_frames for c in clips])[:-1]
+    step = np.linalg.norm(np.diff(pelvis, axis=0), axis=1)
+    # at each join the pelvis stays put (one 120 Hz step of a walk is ~12 mm)
+    assert step[joins - 1].max() < 1e-9 and step.max() < 0.05
+    # back and forth: the whole 16.6 s path fits a 3 x 5 m floor
+    assert np.ptp(pelvis, axis=0).max() < 5.0
+    # the clips' own motion is kept: pairwise distances within a clip are unchanged
+    first = clips[1].joints15[::60, 0, :2]
+    moved = pelvis[joins[0]:joins[1]:60]
+    np.testing.assert_allclose(np.linalg.norm(first - first[0], axis=1),
+                               np.linalg.norm(moved - moved[0], axis=1), atol=1e-9)

@@ -29,7 +29,13 @@ Experiments (hppf.md section 6; the paper's tables 1-4):
   many particles as the same likelihood-evaluation budget buys
   (``filters.particles_for_budget``); C = 80, D = 3;
 * ``cameras``: {C1 C2 C3}, {C1 C2}, {C1}, {C2} at budget 200, every filter;
-* ``sequences``: walking, jogging, punching at budget 200, all cameras, every filter.
+* ``sequences``: walking, jogging, punching at budget 200, all cameras, every filter;
+* ``imaging``: the HPPF at budget 200 on walking, jogging and punching, clean and with
+  realistic imaging (``<sequence>+realistic``: shadow, blur, drift, shot noise, JPEG,
+  docs/synthetic-imaging.md; background frames under the same effects);
+* ``long``: the HPPF at budget 200 over full-length (>= 15 s) sequences, beside the
+  ``sequences`` runs: ``walking-long`` (five CMU 07 walks in a row, turning round at each
+  join so the walk stays in the room) and ``punching-long`` (the whole 15.4 s punch clip).
 
 Every cell runs ``seeds`` seeds; the JSON keeps every run (per-frame errors, total and per
 joint group) and the aggregate (mean and standard deviation over seeds of each run's mean).
@@ -43,7 +49,9 @@ clip too: a regression check of the tracker, not a held-out result). Well under 
 minutes; ``test/test_bench_accuracy.py`` bounds its HPPF error.
 
 Goals reported against: <= 30 mm mean 3D error on walking with four cameras and 200
-particles (HPPF); the HPPF at least 20 % below the APF at that budget; no frame above 100 mm.
+particles (HPPF); the HPPF at least 20 % below the APF at that budget; no frame above 100 mm;
+realistic imaging <= 1.15 x the clean error per sequence; full-length runs <= 1.2 x the
+short ones, with no 2 s stretch above 80 mm (issue 15).
 """
 
 from __future__ import annotations
@@ -67,6 +75,14 @@ SEQUENCES: dict[str, tuple[str, float, float | None]] = {
     "jogging": ("cmu_02_03_jog", 0.0, None),
     "punching": ("cmu_02_05_punch", 2.0, 3.0),
 }
+#: Full-length sequences: name -> (shipped clips played in a row, turn at each join, deg).
+LONG_SEQUENCES: dict[str, tuple[tuple[str, ...], float]] = {
+    "walking-long": (("cmu_07_01_walk", "cmu_07_02_walk", "cmu_07_03_walk", "cmu_07_05_walk",
+                      "cmu_07_06_walk"), 180.0),
+    "punching-long": (("cmu_02_05_punch",), 0.0),
+}
+#: Suffix of a sequence name that renders it with realistic imaging.
+REALISTIC = "+realistic"
 ALL_CAMERAS = ("C1", "C2", "C3", "C4")
 CAMERA_SETS = (("C1", "C2", "C3"), ("C1", "C2"), ("C1",), ("C2",))
 CLUSTERS = (20, 60, 80, 100)
@@ -76,6 +92,11 @@ ALGORITHMS = ("hppf", "apf", "sir")
 DEFAULT_C, DEFAULT_D, DEFAULT_P = 80, 3, 200
 GOAL_MM = 30.0
 GOAL_APF_MARGIN = 0.20
+GOAL_REALISTIC_RATIO = 1.15
+GOAL_LONG_RATIO = 1.2
+GOAL_STRETCH_MM = 80.0
+#: Window of the worst-stretch measure, tracked frames (2 s at 20 fps).
+STRETCH_FRAMES = 40
 QUICK_FRAMES = 10
 
 
@@ -140,6 +161,10 @@ def full_plan(seeds: int = 3, frames: int | None = None) -> Plan:
                     for cams in CAMERA_SETS for a in ALGORITHMS for s in S],
         "sequences": [RunSpec(q, ALL_CAMERAS, a, DEFAULT_P, seed=s, frames=frames)
                       for q in SEQUENCES for a in ALGORITHMS for s in S],
+        "imaging": [RunSpec(q + cond, ALL_CAMERAS, "hppf", DEFAULT_P, seed=s, frames=frames)
+                    for q in SEQUENCES for cond in ("", REALISTIC) for s in S],
+        "long": [RunSpec(q, ALL_CAMERAS, "hppf", DEFAULT_P, seed=s)
+                 for q in LONG_SEQUENCES for s in S],
     }
     return Plan("full", exps)
 
@@ -156,18 +181,72 @@ def quick_plan(frames: int = QUICK_FRAMES) -> Plan:
 # ------------------------------------------------------------------ running one spec
 
 
+def test_clips(name: str) -> tuple[str, ...]:
+    """The shipped clips a test sequence is made of (a held-out APM leaves them all out)."""
+    base = name.removesuffix(REALISTIC)
+    if base in SEQUENCES:
+        return (SEQUENCES[base][0],)
+    if base in LONG_SEQUENCES:
+        return LONG_SEQUENCES[base][0]
+    raise ValueError(f"sequence: expected one of {list(SEQUENCES) + list(LONG_SEQUENCES)} "
+                     f"(optionally +realistic), got {name!r}")
+
+
 def sequence_root(name: str, cache_dir: str | Path | None = None) -> Path:
-    """Dataset root of a test sequence (rendered once, then cached)."""
-    from hppf_ros.data.synth.cache import DEFAULT_SEED, cached_sequence
+    """Dataset root of a test sequence (rendered once, then cached).
+
+    Clean sequences have the parameters (hence the cache folders) they had before the
+    realistic and long conditions existed.
+    """
+    from hppf_ros.data.synth.cache import DEFAULT_SEED, cached_sequence, default_cache_dir
+    from hppf_ros.data.synth.imaging import ImagingParams
     from hppf_ros.data.synth.writer import SynthParams
 
-    try:
-        clip, start, seconds = SEQUENCES[name]
-    except KeyError:
-        raise ValueError(f"sequence: expected one of {list(SEQUENCES)}, got {name!r}") from None
-    params = SynthParams() if (start, seconds) == (0.0, None) else \
-        SynthParams(start_s=start, seconds=seconds)
-    return cached_sequence(clip, params, DEFAULT_SEED, cache_dir)
+    clips = test_clips(name)
+    base = name.removesuffix(REALISTIC)
+    imaging = ImagingParams() if name.endswith(REALISTIC) else None
+    if base in SEQUENCES:
+        clip, start, seconds = SEQUENCES[base]
+        params = SynthParams() if (start, seconds) == (0.0, None) else \
+            SynthParams(start_s=start, seconds=seconds)
+    else:
+        clip, params = clips[0], SynthParams()
+        if len(clips) > 1:
+            from hppf_ros.data.clips import concatenate_clips, load_clip, save_clip
+
+            path = (Path(cache_dir) if cache_dir is not None else default_cache_dir()) \
+                / "clips" / f"{base}.npz"
+            if not path.is_file():
+                save_clip(concatenate_clips([load_clip(c) for c in clips], base,
+                                            LONG_SEQUENCES[base][1]), path)
+            clip = str(path)
+    return cached_sequence(clip, dataclasses.replace(params, imaging=imaging), DEFAULT_SEED,
+                           cache_dir)
+
+
+def _heldout_without(clips: tuple[str, ...], clusters: int, length: int,
+                     cache_dir: str | Path | None, log: Callable[[str], None]) -> Any:
+    """An APM trained on every shipped clip but all of ``clips`` (cached like heldout_apm)."""
+    from hppf_ros.bench.training import (
+        PCA_COMPONENTS,
+        RATE_HZ,
+        fitted_clips,
+        training_dir,
+    )
+    from hppf_ros.motion import ActionPrimitiveModel
+    from hppf_ros.motion.training import train_model
+
+    path = training_dir(cache_dir) / f"apm-C{clusters}-D{length}-s0-without-" \
+        f"{'+'.join(c.removeprefix('cmu_') for c in clips)}.npz"
+    if path.is_file():
+        return ActionPrimitiveModel.load(path)
+    fits = [f for f in fitted_clips(clips[0], cache_dir, log) if f.name not in clips]
+    log(f"training APM C={clusters} D={length} on {len(fits)} clips (without {clips})")
+    model = train_model(fits, clusters, length, 0, RATE_HZ, PCA_COMPONENTS)
+    tmp = path.with_name(f".{path.stem}.partial.npz")
+    model.save(tmp)
+    tmp.replace(path)
+    return model
 
 
 def model_for(spec: RunSpec, cache_dir: str | Path | None = None,
@@ -181,8 +260,10 @@ def model_for(spec: RunSpec, cache_dir: str | Path | None = None,
         raise ValueError(f"apm: expected 'heldout' or 'shipped', got {spec.apm!r}")
     from hppf_ros.bench.training import heldout_apm
 
-    return heldout_apm(spec.clusters, spec.length, SEQUENCES[spec.sequence][0],
-                       cache_dir=cache_dir, log=log)
+    clips = test_clips(spec.sequence)
+    if len(clips) > 1:
+        return _heldout_without(clips, spec.clusters, spec.length, cache_dir, log)
+    return heldout_apm(spec.clusters, spec.length, clips[0], cache_dir=cache_dir, log=log)
 
 
 def particles_for(spec: RunSpec, layers: int) -> int:
@@ -208,7 +289,7 @@ def run_spec(spec: RunSpec, cache_dir: str | Path | None = None) -> dict[str, An
     out = dataclasses.asdict(spec)
     out["cameras"] = list(spec.cameras)
     out.update({"key": spec.key, "camera_set": spec.camera_set,
-                "particles": config.particles, "clip": SEQUENCES[spec.sequence][0]})
+                "particles": config.particles, "clip": "+".join(test_clips(spec.sequence))})
     out.update(scored)
     return out
 
@@ -244,6 +325,7 @@ def aggregate(plan: Plan, runs: dict[str, dict[str, Any]]) -> list[dict[str, Any
                 "frames": done[0]["frames"], "n_seeds": len(done),
                 "max_frame_mm": max((r["max_frame_3d_mm"] or 0.0) for r in done),
                 "frames_over_100mm": sum(r["frames_over_100mm"] for r in done),
+                "worst_2s_mm": worst_stretch_mm(done),
             }
             for name, field in (("abs", "error_3d_abs_mm"), ("rel", "error_3d_rel_mm"),
                                 ("px", "error_2d_px")):
@@ -252,6 +334,26 @@ def aggregate(plan: Plan, runs: dict[str, dict[str, Any]]) -> list[dict[str, Any
                                  for g in done[0]["per_group_3d_mm"]}
             cells.append(cell)
     return cells
+
+
+def worst_stretch_mm(runs: Sequence[dict[str, Any]],
+                     window: int = STRETCH_FRAMES) -> float | None:
+    """Highest mean error (mm) over ``window`` consecutive tracked frames in any run.
+
+    None when no run is that long. Frames without ground truth (None) are skipped.
+    """
+    worst = None
+    for r in runs:
+        v = np.array([np.nan if x is None else x for x in r["per_frame_3d_mm"]], float)
+        if v.size < window:
+            continue
+        ok = np.isfinite(v)
+        sums = np.convolve(np.where(ok, v, 0.0), np.ones(window), "valid")
+        counts = np.convolve(ok.astype(float), np.ones(window), "valid")
+        with np.errstate(invalid="ignore", divide="ignore"):
+            m = float(np.nanmax(sums / counts))
+        worst = m if worst is None else max(worst, m)
+    return None if worst is None else round(worst, 1)
 
 
 def _find(cells: Sequence[dict[str, Any]], **match: Any) -> dict[str, Any] | None:
@@ -290,6 +392,44 @@ def goals(cells: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                                f"{apf['abs_mean']:.1f} mm)",
                     "met": bool(gain >= GOAL_APF_MARGIN),
                     "gap": f"{max(0.0, GOAL_APF_MARGIN - gain):.1%}"})
+    out += condition_goals(cells)
+    return out
+
+
+def condition_goals(cells: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Issue 15's goals on the ``imaging`` and ``long`` cells, reached or not, with the gap."""
+    out = []
+    for q in SEQUENCES:
+        clean = _find(cells, experiment="imaging", sequence=q)
+        real = _find(cells, experiment="imaging", sequence=q + REALISTIC)
+        if clean is None or real is None:
+            continue
+        ratio = real["abs_mean"] / clean["abs_mean"]
+        out.append({"goal": f"realistic imaging vs clean, {q} (HPPF, 200, 4 cameras)",
+                    "target": f"≤ {GOAL_REALISTIC_RATIO:.2f} x",
+                    "reached": f"{ratio:.2f} x ({real['abs_mean']:.1f} vs "
+                               f"{clean['abs_mean']:.1f} mm)",
+                    "met": bool(ratio <= GOAL_REALISTIC_RATIO),
+                    "gap": f"{max(0.0, ratio - GOAL_REALISTIC_RATIO):.2f} x"})
+    for q in LONG_SEQUENCES:
+        long = _find(cells, experiment="long", sequence=q)
+        short = _find(cells, experiment="imaging", sequence=q.removesuffix("-long"))
+        if long is None:
+            continue
+        stretch = long["worst_2s_mm"]
+        if short is not None:
+            ratio = long["abs_mean"] / short["abs_mean"]
+            out.append({"goal": f"full length vs short, {q} ({long['frames']} frames)",
+                        "target": f"≤ {GOAL_LONG_RATIO:.1f} x",
+                        "reached": f"{ratio:.2f} x ({long['abs_mean']:.1f} vs "
+                                   f"{short['abs_mean']:.1f} mm)",
+                        "met": bool(ratio <= GOAL_LONG_RATIO),
+                        "gap": f"{max(0.0, ratio - GOAL_LONG_RATIO):.2f} x"})
+        if stretch is not None:
+            out.append({"goal": f"no 2 s stretch above {GOAL_STRETCH_MM:.0f} mm, {q}",
+                        "target": f"≤ {GOAL_STRETCH_MM:.0f} mm", "reached": f"{stretch:.1f} mm",
+                        "met": bool(stretch <= GOAL_STRETCH_MM),
+                        "gap": f"{max(0.0, stretch - GOAL_STRETCH_MM):.1f} mm"})
     return out
 
 
@@ -380,6 +520,12 @@ def write_report(result: dict[str, Any], folder: str | Path) -> list[Path]:
         plots.append(report.plot_error_over_time(
             series, folder / "error_over_time.png",
             f"HPPF, walking, 4 cameras, 200 particles, seed {r['seed']}"))
+    long = {r["sequence"]: r["per_frame_3d_mm"] for r in result["runs"]
+            if r["sequence"] in LONG_SEQUENCES and r["seed"] == 0}
+    if long:
+        plots.append(report.plot_error_over_time(
+            long, folder / "error_over_time_long.png",
+            "HPPF, full-length sequences, 4 cameras, 200 particles, seed 0"))
     particles = [c for c in cells if c["experiment"] == "particles"]
     if len({c["budget_particles"] for c in particles}) > 1:
         plots.append(report.plot_error_vs_particles(particles, folder / "error_vs_particles.png"))

@@ -205,6 +205,32 @@ def accuracy_markdown(result: Mapping[str, Any]) -> str:
         out += [f"## Table 4: sequences ({first['particles']} particles, "
                 f"{first['camera_set']}, C = {first['clusters']}, D = {first['length']})", "",
                 markdown_table(["sequence", "filter"] + _ERR_HEADERS, rows), ""]
+    if "imaging" in by_exp:
+        cells = by_exp["imaging"]
+        look = {c["sequence"]: c for c in cells}
+        rows = []
+        for c in cells:
+            if c["sequence"].endswith("+realistic"):
+                continue
+            real = look.get(c["sequence"] + "+realistic")
+            ratio = None if real is None else f"{real['abs_mean'] / c['abs_mean']:.2f}"
+            rows.append([c["clip"], pm(c["abs_mean"], c["abs_std"]),
+                         None if real is None else pm(real["abs_mean"], real["abs_std"]),
+                         ratio, None if real is None else real["frames_over_100mm"],
+                         c["n_seeds"]])
+        out += ["## Table 5: realistic imaging (HPPF, 200 particles, 4 cameras), 3D absolute "
+                "error mm", "",
+                "Realistic: floor shadow, motion blur, exposure and white-balance drift, "
+                "shot + read noise, JPEG q75 (docs/synthetic-imaging.md).", "",
+                markdown_table(["sequence", "clean", "realistic", "ratio",
+                                "realistic frames > 100 mm", "seeds"], rows), ""]
+    if "long" in by_exp:
+        rows = [[c["sequence"], c["clip"], c["frames"], pm(c["abs_mean"], c["abs_std"]),
+                 _num(c.get("worst_2s_mm")), _num(c["max_frame_mm"], 0),
+                 c["frames_over_100mm"], c["n_seeds"]] for c in by_exp["long"]]
+        out += ["## Table 6: full-length sequences (HPPF, 200 particles, 4 cameras)", "",
+                markdown_table(["sequence", "clips", "frames", "3D abs mm", "worst 2 s mm",
+                                "worst frame mm", "frames > 100 mm", "seeds"], rows), ""]
     goals = result.get("goals")
     if goals:
         out += ["## Goals", "", markdown_table(

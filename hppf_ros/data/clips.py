@@ -29,7 +29,9 @@ joints of :mod:`hppf_ros.joints`; this mapping is the one every consumer uses:
 from __future__ import annotations
 
 import dataclasses
+import math
 import zipfile
+from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
 
@@ -163,3 +165,69 @@ def load_clip(name_or_path: str | Path) -> Clip:
         activity=str(data.get("activity", "")),
         subject=int(data.get("subject", 0)),
     )
+
+
+def _heading_rad(clip: Clip, i: int) -> float:
+    """Heading of the body at sample ``i``: the hip line's normal (CMU faces -Y at rest)."""
+    j = clip.joints15[i]
+    left = j[8] - j[11]                     # right hip -> left hip, horizontal
+    return math.atan2(left[1], left[0])     # the hip line's angle; the facing is 90 deg off
+
+
+def concatenate_clips(clips: Sequence[Clip], name: str, turn_deg: float = 0.0) -> Clip:
+    """The clips played one after the other as one clip, the root path joined.
+
+    Each clip is turned about the vertical and shifted so that its first sample's heading
+    (hip line) and pelvis position (horizontal) are those of the previous clip's last
+    sample, so the root trajectory is continuous; the limbs' pose jumps at each join (a
+    different gait phase), as at a cut. ``turn_deg`` adds a turn at each join: straight
+    walks joined with 0 leave any room (five CMU 07 walks make 18 m), with 180 the subject
+    walks back and forth (turning round within one sample). All clips need the same rate
+    and skeleton.
+    """
+    if not clips:
+        raise ClipError(f"{name}: no clips to concatenate")
+    first = clips[0]
+    for c in clips[1:]:
+        if c.fps != first.fps or c.joint_names != first.joint_names:
+            raise ClipError(f"{name}: clip {c.name} differs from {first.name} in rate or "
+                            "skeleton; only clips of one subject can be joined")
+    positions = [first.positions.astype(float)]
+    roots = [first.root_translation]
+    rotations = [first.rotations]
+    prev = first
+    for c in clips[1:]:
+        turn = _heading_rad(prev, prev.n_frames - 1) - _heading_rad(c, 0) \
+            + math.radians(turn_deg)
+        rz = np.array([[math.cos(turn), -math.sin(turn), 0.0],
+                       [math.sin(turn), math.cos(turn), 0.0], [0.0, 0.0, 1.0]])
+        end = positions[-1][-1]
+        pelvis_end = end[list(prev.joint_names).index("LeftUpLeg")] * 0.5 \
+            + end[list(prev.joint_names).index("RightUpLeg")] * 0.5
+        pos = c.positions.astype(float) @ rz.T
+        pelvis0 = c.joints15[0, 0] @ rz.T
+        shift = np.array([pelvis_end[0] - pelvis0[0], pelvis_end[1] - pelvis0[1], 0.0])
+        pos = pos + shift
+        rot = c.rotations.astype(float).copy()
+        root = c.parents < 0
+        rot[:, root] = rz @ rot[:, root]
+        positions.append(pos)
+        roots.append(c.root_translation @ rz.T + shift)
+        rotations.append(rot)
+        prev = dataclasses.replace(c, positions=pos)
+    return dataclasses.replace(
+        first, name=name, positions=np.concatenate(positions),
+        root_translation=np.concatenate(roots), rotations=np.concatenate(rotations))
+
+
+def save_clip(clip: Clip, path: str | Path) -> Path:
+    """Write ``clip`` in the npz format :func:`load_clip` reads (written whole, then renamed)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.partial.npz")
+    np.savez(tmp, fps=clip.fps, joint_names=np.array(clip.joint_names),
+             parents=clip.parents, offsets=clip.offsets, rotations=clip.rotations,
+             root_translation=clip.root_translation, positions=clip.positions,
+             activity=clip.activity, subject=clip.subject)
+    tmp.replace(path)
+    return path
