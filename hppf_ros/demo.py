@@ -45,6 +45,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -154,6 +155,66 @@ def node_parameters(cameras: list[str], path: Path) -> Path:
     return path
 
 
+class DiagnosticsListener:
+    """The tracker node's ``/diagnostics`` key/values (``last``, ``history``), own context."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+
+        from hppf_ros.ros import qos
+
+        self.last: dict[str, str] = {}
+        #: (monotonic s, key/values) of every message received
+        self.history: list[tuple[float, dict[str, str]]] = []
+        self._context = rclpy.Context()
+        rclpy.init(context=self._context)
+        self._node = rclpy.create_node("hppf_bench_node_diagnostics", context=self._context)
+        self._node.create_subscription(DiagnosticArray, "/diagnostics", self._on,
+                                       qos.OUTPUT_QOS)
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self._node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            self._executor.spin()
+        except ExternalShutdownException:
+            pass
+
+    def _on(self, msg: Any) -> None:
+        for status in msg.status:
+            if status.name.startswith("hppf_tracker"):
+                self.last = {kv.key: kv.value for kv in status.values}
+                self.history.append((time.monotonic(), self.last))
+
+    def stop(self) -> None:
+        """Shut the context down."""
+        self._executor.shutdown(timeout_sec=1.0)
+        self._node.destroy_node()
+        self._context.try_shutdown()
+        self._thread.join(timeout=5.0)
+
+
+    def number(self, key: str) -> float | None:
+        """The newest value of ``key`` as a number; None if not reported yet or ``nan``."""
+        value = self.last.get(key)
+        return None if value in (None, "nan", "") else float(value)
+
+    def wait_for_processed(self, count: int, timeout_s: float) -> bool:
+        """Wait until the node reports ``count`` frame sets processed (True) or time-out."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self.last.get("frame_sets.processed") == str(count):
+                return True
+            time.sleep(0.05)
+        return False
+
+
 def start_recorder(cameras: list[str], snapshot_stamps: list[int],
                    log: Callable[[str], None]) -> Any:
     """A started ``ResultRecorder`` of the node's joints and ``cameras``' overlays.
@@ -181,11 +242,17 @@ def start_recorder(cameras: list[str], snapshot_stamps: list[int],
 
 
 def replay(bag: Path, cameras: list[str], snapshot_stamp: int, stamps: list[int],
-           timeout_s: float, log: Callable[[str], None]) -> tuple[Any, float]:
-    """Node + lockstep player + recorder; returns the recorder and the replay seconds."""
+           timeout_s: float, log: Callable[[str], None]
+           ) -> tuple[Any, float, dict[str, Any]]:
+    """Node + lockstep player + recorder: the recorder, the replay seconds, node latency.
+
+    The latency is the node's own ``/diagnostics`` at the end (``latency_ms.p50/p95/max``,
+    ``latency_ms.from``, ``first_estimate_s``).
+    """
     params = node_parameters(cameras, bag.parent / "tracker_node.yaml")
     env = _ros_environment()
     recorder = start_recorder(cameras, [snapshot_stamp], log)
+    listener = DiagnosticsListener()
     node = subprocess.Popen([*console_script("tracker_node"), "--ros-args", "--params-file",
                              str(params)], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -205,6 +272,10 @@ def replay(bag: Path, cameras: list[str], snapshot_stamp: int, stamps: list[int]
                             f"estimates (first missing stamp {missing[0]}); node log:\n"
                             + "".join(node_log[-30:]))
         seconds = time.monotonic() - start
+        listener.wait_for_processed(len(stamps), 5.0)  # the last step's /diagnostics
+        latency = {k: listener.number(f"latency_ms.{k}") for k in ("p50", "p95", "max")}
+        diagnostics = {"latency_ms": latency, "latency_from": listener.last.get(
+            "latency_ms.from"), "first_estimate_s": listener.number("first_estimate_s")}
     except subprocess.TimeoutExpired as exc:
         raise DemoError(f"replay did not finish within {timeout_s:.0f} s; node log:\n"
                         + "".join(node_log[-30:])) from exc
@@ -212,9 +283,10 @@ def replay(bag: Path, cameras: list[str], snapshot_stamp: int, stamps: list[int]
         rc = _stop(node, "tracker_node", log)
         reader.join(timeout=5)
         recorder.stop()
+        listener.stop()
     if rc not in (0, -signal.SIGINT, 130):
         log(f"tracker_node exited {rc}")
-    return recorder, seconds
+    return recorder, seconds, diagnostics
 
 
 def _drain(proc: subprocess.Popen, sink: list[str]) -> Any:
@@ -293,6 +365,7 @@ def write_report(folder: Path, summary: dict[str, Any], gt: dict[int, np.ndarray
         f"frames above 100 mm: {summary['frames_over_100mm']}.", "",
         f"Throughput: {'n/a' if fps is None else f'{fps:.2f}'} frames per second "
         f"(lockstep replay, {facts['replay_s']:.1f} s); whole demo {facts['total_s']:.0f} s.",
+        *([latency_text(facts["node"]), ""] if "node" in facts else []),
         "", "## Error over time", "", "![error over time](error_over_time.png)", "",
         f"## Overlays (the node's `~/overlay/<cam>`, stamp {snapshot_stamp})", "",
         *[f"![{p.stem}]({p.name})" for p in snaps],
@@ -340,7 +413,8 @@ def _run_demo(options: DemoOptions, folder: Path,
         pick = options.snapshot if options.snapshot is not None else (len(stamps) - 1) // 2
         snapshot_stamp = stamps[1 + min(max(pick, 0), len(stamps) - 2)]
         log("replaying through tracker_node (bag_player --lockstep) ...")
-        recorder, replay_s = replay(bag, cameras, snapshot_stamp, stamps, options.timeout_s, log)
+        recorder, replay_s, node_diagnostics = replay(bag, cameras, snapshot_stamp, stamps,
+                                                      options.timeout_s, log)
     finally:
         if tmp is not None:
             tmp.cleanup()
@@ -348,13 +422,28 @@ def _run_demo(options: DemoOptions, folder: Path,
     facts = {"sequence": f"synthetic {DEFAULT_CLIP}, {SUBJECT}/{ACTION}_{TRIAL}, {root.name}",
              "bag_frames": len(conversion.frames_written), "convert_s": convert_s,
              "replay_s": replay_s, "node_command": " ".join(console_script("tracker_node")),
-             "machine": machine_info(), "total_s": time.monotonic() - t0}
+             "machine": machine_info(), "total_s": time.monotonic() - t0,
+             "node": node_diagnostics}
     missing = [c for c in cameras if snapshot_stamp not in recorder.overlays.get(c, {})]
     if missing:
         log(f"no overlay received from {missing} for stamp {snapshot_stamp}")
     files = write_report(folder, summary, gt, recorder.joints, recorder.overlays,
                          snapshot_stamp, facts)
     return {"summary": summary, "facts": facts, "files": [str(f) for f in files]}
+
+
+def latency_text(node: dict[str, Any]) -> str:
+    """The node's latency line: p50/p95/max [ms], what it runs from, the first estimate."""
+    def ms(v: float | None) -> str:
+        return "n/a" if v is None else f"{v:.0f}"
+
+    lat, first = node["latency_ms"], node["first_estimate_s"]
+    since = {"stamp": "from the images' header stamp",
+             "arrival": "from the complete frame set at the node"}.get(node["latency_from"] or "",
+                                                                       "")
+    return (f"latency p50 {ms(lat['p50'])} ms, p95 {ms(lat['p95'])} ms, max {ms(lat['max'])} "
+            f"ms ({since or 'n/a'}, node /diagnostics); first estimate "
+            f"{'n/a' if first is None else f'{first:.2f} s'} after the first frame set")
 
 
 def summary_text(result: dict[str, Any]) -> str:
@@ -368,5 +457,7 @@ def summary_text(result: dict[str, Any]) -> str:
     fps = s["fps"]
     lines.append(f"  {'n/a' if fps is None else f'{fps:.2f}'} frames per second; worst frame "
                  f"{s['max_frame_3d_mm']:.0f} mm, {s['frames_over_100mm']} above 100 mm")
+    if "node" in result["facts"]:
+        lines.append(f"  {latency_text(result['facts']['node'])}")
     lines.append(f"  whole demo {result['facts']['total_s']:.0f} s")
     return "\n".join(lines)

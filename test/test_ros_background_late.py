@@ -73,7 +73,7 @@ def test_background_frames_after_the_start_are_used_without_reinitialising(tmp_p
     player = None
     try:
         assert probe.wait_for(lambda m: len(m["/diagnostics"]) > 0, timeout=60), node.output()
-        # a third of the rate: the replay lasts 7.8 s, time for the frames to settle and be swapped in
+        # a third of the rate: a 7.8 s replay, time for the frames to settle and be swapped in
         player = Process(player_command(str(bag), "--rate", "0.33", "--delay", "1.0",
                                         "--exclude-topics",
                                         *(f"/{c}/background" for c in CAMERAS)),

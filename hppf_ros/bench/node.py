@@ -30,7 +30,6 @@ from __future__ import annotations
 import json
 import subprocess
 import tempfile
-import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -39,6 +38,9 @@ from hppf_ros.bench.machine import machine_info
 
 #: A live replay starts this long after the node (its start-up and warm-up are done) [s].
 LIVE_START_S = 6.0
+#: A lock-step player's rate that leaves no bag-time pacing between an answer and the next
+#: frame set (50 ms of bag time become 0.05 ms).
+UNPACED_RATE = 1000.0
 #: The player's ``/clock`` rate in live runs [Hz]: the latency's resolution is its period.
 CLOCK_HZ = 200.0
 
@@ -52,51 +54,6 @@ def _peak_rss_mb(pid: int) -> float | None:
     except OSError:
         return None
     return None
-
-
-class DiagnosticsListener:
-    """The newest ``/diagnostics`` key/values of the tracker node, in its own context."""
-
-    def __init__(self) -> None:
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.executors import SingleThreadedExecutor
-
-        from hppf_ros.ros import qos
-
-        self.last: dict[str, str] = {}
-        #: (monotonic s, key/values) of every message received
-        self.history: list[tuple[float, dict[str, str]]] = []
-        self._context = rclpy.Context()
-        rclpy.init(context=self._context)
-        self._node = rclpy.create_node("hppf_bench_node_diagnostics", context=self._context)
-        self._node.create_subscription(DiagnosticArray, "/diagnostics", self._on,
-                                       qos.OUTPUT_QOS)
-        self._executor = SingleThreadedExecutor(context=self._context)
-        self._executor.add_node(self._node)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
-
-        try:
-            self._executor.spin()
-        except ExternalShutdownException:
-            pass
-
-    def _on(self, msg: Any) -> None:
-        for status in msg.status:
-            if status.name.startswith("hppf_tracker"):
-                self.last = {kv.key: kv.value for kv in status.values}
-                self.history.append((time.monotonic(), self.last))
-
-    def stop(self) -> None:
-        """Shut the context down."""
-        self._executor.shutdown(timeout_sec=1.0)
-        self._node.destroy_node()
-        self._context.try_shutdown()
-        self._thread.join(timeout=5.0)
 
 
 def track_rate(bag: Path, params: Path) -> dict[str, Any]:
@@ -117,16 +74,24 @@ def track_rate(bag: Path, params: Path) -> dict[str, Any]:
 
 
 def node_run(bag: Path, params: Path, cameras: list[str], stamps: list[int],
-             lockstep: bool, live_s: float = 10.0, timeout_s: float = 600.0
-             ) -> dict[str, Any]:
+             lockstep: bool, live_s: float = 10.0, timeout_s: float = 600.0,
+             rate: float = 1.0) -> dict[str, Any]:
     """The node fed by ``bag_player``: lock-step once, or live (rate 1, ``/clock``) looped.
 
     Live, the bag loops for ``live_s`` seconds (the default walk lasts 2 s; every pass is one
     cheap re-initialisation, ``restarts``), and the rate is the node's processed frame sets
     per second from its first estimate to the end, from its ``/diagnostics``.
-    ``node_log_tail``: the node's last log lines when it answered nothing.
+    ``node_log_tail``: the node's last log lines when it answered nothing. ``rate``: the
+    lock-step player's rate; after each answer the player still paces the next frame set
+    by bag time (one frame interval at rate 1), which ``UNPACED_RATE`` takes out.
     """
-    from hppf_ros.demo import _ros_environment, _stop, console_script, start_recorder
+    from hppf_ros.demo import (
+        DiagnosticsListener,
+        _ros_environment,
+        _stop,
+        console_script,
+        start_recorder,
+    )
 
     env = _ros_environment()
     recorder = start_recorder([], [], print)
@@ -141,7 +106,8 @@ def node_run(bag: Path, params: Path, cameras: list[str], stamps: list[int],
     rss: float | None = None
     try:
         if lockstep:
-            player = subprocess.run([*player_cmd, "--lockstep"], env=env, capture_output=True,
+            player = subprocess.run([*player_cmd, "--lockstep", "--rate", str(rate)], env=env,
+                                    capture_output=True,
                                     text=True, timeout=timeout_s, check=False)
             if player.returncode != 0:
                 raise RuntimeError(f"bag_player failed: {player.stderr[-2000:]}")
@@ -157,6 +123,7 @@ def node_run(bag: Path, params: Path, cameras: list[str], stamps: list[int],
         rss = _peak_rss_mb(node.pid)
         diag = dict(listener.last)
         history = list(listener.history)
+        number = listener.number
     finally:
         _stop(node, "tracker_node", print)
         listener.stop()
@@ -164,10 +131,6 @@ def node_run(bag: Path, params: Path, cameras: list[str], stamps: list[int],
     log_file.seek(0)
     node_log = log_file.read().splitlines()
     log_file.close()
-
-    def number(key: str) -> float | None:
-        value = diag.get(key)
-        return None if value in (None, "nan") else float(value)
 
     if lockstep:
         times = sorted(recorder.arrivals.values())
@@ -207,10 +170,15 @@ def run_node_bench(frames: int = 40, repeat: int = 1, live: bool = True,
             cameras = list(dict(reader.cameras))
         params = node_parameters(cameras, Path(tmp) / "node.yaml")
         for _ in range(repeat):
-            run: dict[str, Any] = {"track": track_rate(bag, params),
-                                   "lockstep": node_run(bag, params, cameras, stamps, True)}
-            node_fps = run["lockstep"]["fps"]
-            run["ratio"] = None if node_fps is None else node_fps / run["track"]["fps"]
+            run: dict[str, Any] = {
+                "track": track_rate(bag, params),
+                "lockstep": node_run(bag, params, cameras, stamps, True),
+                "lockstep_unpaced": node_run(bag, params, cameras, stamps, True,
+                                             rate=UNPACED_RATE)}
+            for key in ("lockstep", "lockstep_unpaced"):
+                node_fps = run[key]["fps"]
+                run[f"ratio_{key}"] = (None if node_fps is None
+                                       else node_fps / run["track"]["fps"])
             if live:
                 run["live"] = node_run(bag, params, cameras, stamps, False)
             runs.append(run)
@@ -222,9 +190,12 @@ def text(result: dict[str, Any]) -> str:
     lines = []
     for i, r in enumerate(result["runs"]):
         lock, track = r["lockstep"], r["track"]
+        unpaced = r["lockstep_unpaced"]
         line = (f"run {i}: hppf track {track['fps']:.2f} fps ({track['median_ms']:.0f} ms "
-                f"median), node lock-step {lock['fps'] or 0:.2f} fps, ratio "
-                f"{r['ratio'] or 0:.2f}, node peak RSS {lock['peak_rss_mb']} MB")
+                f"median), node lock-step {lock['fps'] or 0:.2f} fps (ratio "
+                f"{r['ratio_lockstep'] or 0:.2f}), unpaced {unpaced['fps'] or 0:.2f} fps "
+                f"(ratio {r['ratio_lockstep_unpaced'] or 0:.2f}), node peak RSS "
+                f"{lock['peak_rss_mb']} MB")
         live = r.get("live")
         if live:
             lat = live["latency_ms"]

@@ -266,6 +266,98 @@ def compressed_to_array(msg: Any, topic: str) -> np.ndarray:
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
+# ------------------------------------------------------------- serialized images
+
+@dataclasses.dataclass(frozen=True)
+class CdrStamp:
+    """``builtin_interfaces/Time`` of a :class:`CdrImage`."""
+
+    sec: int
+    nanosec: int
+
+
+@dataclasses.dataclass(frozen=True)
+class CdrHeader:
+    """``std_msgs/Header`` of a :class:`CdrImage`."""
+
+    stamp: CdrStamp
+    frame_id: str
+
+
+@dataclasses.dataclass(frozen=True)
+class CdrImage:
+    """A sensor_msgs/Image read from its serialized (CDR) bytes, pixels not copied.
+
+    The fields a subscriber reads, with ``data`` a read-only numpy view into the buffer
+    rclpy handed over (``raw=True``): rclpy's own deserialisation builds a Python message
+    with a megabyte ``array.array`` copy per image, on the executor thread that the tracker
+    competes with for the GIL; this reads the few header fields and leaves the pixels where
+    they are until :func:`~hppf_ros.data.messages.image_to_array` converts the images of a
+    frame set that is actually tracked.
+    """
+
+    header: CdrHeader
+    height: int
+    width: int
+    encoding: str
+    is_bigendian: int
+    step: int
+    data: np.ndarray
+
+
+class _CdrReader:
+    """Sequential CDR (XCDR1, either byte order) reads; alignment counts from the body."""
+
+    def __init__(self, buffer: bytes, topic: str) -> None:
+        self.buffer, self.topic = buffer, topic
+        if len(buffer) < 4:
+            raise MessageError(topic, "data", f"serialized message of {len(buffer)} bytes "
+                               f"has no CDR encapsulation header")
+        self.order = "<" if buffer[1] & 1 else ">"
+        self.pos = 4
+
+    def _take(self, size: int, align: int, field: str) -> int:
+        self.pos += -(self.pos - 4) % align
+        start, self.pos = self.pos, self.pos + size
+        if self.pos > len(self.buffer):
+            raise MessageError(self.topic, field, f"serialized message truncated at byte "
+                               f"{len(self.buffer)} (field needs {self.pos})")
+        return start
+
+    def u32(self, field: str, signed: bool = False) -> int:
+        start = self._take(4, 4, field)
+        return int(np.frombuffer(self.buffer, f"{self.order}{'i' if signed else 'u'}4", 1,
+                                 start)[0])
+
+    def u8(self, field: str) -> int:
+        return self.buffer[self._take(1, 1, field)]
+
+    def string(self, field: str) -> str:
+        n = self.u32(field)
+        start = self._take(n, 1, field)
+        return bytes(self.buffer[start:start + n]).rstrip(b"\0").decode("utf-8", "replace")
+
+    def octets(self, field: str) -> np.ndarray:
+        n = self.u32(field)
+        return np.frombuffer(self.buffer, np.uint8, n, self._take(n, 1, field))
+
+
+def image_from_cdr(buffer: bytes, topic: str) -> CdrImage:
+    """The :class:`CdrImage` of one serialized sensor_msgs/Image; ``MessageError`` if cut short.
+
+    The fields are checked where they are used (``image_to_array``), as for a deserialised
+    message.
+    """
+    r = _CdrReader(buffer, topic)
+    stamp = CdrStamp(r.u32("header.stamp.sec", signed=True), r.u32("header.stamp.nanosec"))
+    header = CdrHeader(stamp, r.string("header.frame_id"))
+    height, width = r.u32("height"), r.u32("width")
+    encoding = r.string("encoding")
+    is_bigendian = r.u8("is_bigendian")
+    step = r.u32("step")
+    return CdrImage(header, height, width, encoding, is_bigendian, step, r.octets("data"))
+
+
 # ---------------------------------------------------------------------- the TF tree
 
 #: Dynamic transforms kept per child frame (the one nearest a frame set's stamp is used).

@@ -133,6 +133,7 @@ from hppf_ros.ros.inputs import (
     camera_inputs,
     compressed_to_array,
     error_kind,
+    image_from_cdr,
 )
 from hppf_ros.ros.mailbox import LatestSlot
 from hppf_ros.ros.params import declare_core, declare_extrinsics, declare_node, declare_transport
@@ -327,10 +328,16 @@ class TrackerNode(Node):
                     raise ConfigError(f"extrinsics.{name}: {err}") from err
                 self.assembler.set_extrinsics(name, R, t, "parameters")
             transport = self.transports[name] = declare_transport(self, name, TRANSPORTS)
-            self.create_subscription(
-                Image if transport == "raw" else CompressedImage, cam.transport_topic(transport),
-                lambda m, i=2 * i: self._on_input(i, m),
-                qos.SENSOR_QOS, qos_overriding_options=overrides)
+            if transport == "raw":  # serialized: read without rclpy's copy of the pixels
+                self.create_subscription(
+                    Image, cam.transport_topic(transport),
+                    lambda m, i=2 * i: self._on_serialized_image(i, m),
+                    qos.SENSOR_QOS, qos_overriding_options=overrides, raw=True)
+            else:
+                self.create_subscription(
+                    CompressedImage, cam.transport_topic(transport),
+                    lambda m, i=2 * i: self._on_input(i, m),
+                    qos.SENSOR_QOS, qos_overriding_options=overrides)
             self.create_subscription(
                 CameraInfo, cam.info_topic, lambda m, i=2 * i + 1: self._on_input(i, m),
                 qos.SENSOR_QOS, qos_overriding_options=overrides)
@@ -404,6 +411,16 @@ class TrackerNode(Node):
             self._skip("header.stamp.out_of_order",
                        f"{topic}: field 'header.stamp' {stamp} ns is older than the last "
                        f"frame set")
+
+    def _on_serialized_image(self, index: int, buffer: bytes) -> None:
+        """A raw-transport image as CDR bytes: its header read, its pixels left in place."""
+        try:
+            msg = image_from_cdr(buffer, self._input_topic(index))
+        except MessageError as err:
+            self._last_message[self._input_topic(index)] = time.monotonic()
+            self._skip(error_kind(err), str(err))
+            return
+        self._on_input(index, msg)
 
     def _poll_sync(self) -> None:
         if self.sync is not None:
