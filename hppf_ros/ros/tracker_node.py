@@ -27,13 +27,16 @@ is current, and counts) and publishes (``hppf_ros.ros.outputs``, ``/diagnostics`
 
 - the executor thread runs the subscription callbacks and the steady-clock timers: they only
   feed the synchroniser (``hppf_ros.ros.sync.CameraSynchronizer`` over C++-faithful
-  approximate sync by default, or exact) and, for a complete set, convert it to a
-  ``FrameSet`` and put it into a one-slot mailbox. A set still waiting
-  when a newer one is complete is dropped and counted, so a slow tracker never builds a
-  queue and the latency stays one step plus one frame set;
-- one worker thread takes the newest frame set, attaches its ground truth, calls
-  ``TrackSession.process`` and publishes the step with the frame set's stamp (``~/joints``
-  last, which is what ``bag_player --lockstep`` waits for).
+  approximate sync by default, or exact) and put a complete set, as its messages, into a
+  one-slot mailbox. Raw images arrive serialized and only their headers are read
+  (``inputs.image_from_cdr``: the pixels stay a view of the CDR buffer). A set still
+  waiting when a newer one is complete is dropped and counted, so a slow tracker never
+  builds a queue, the latency stays one step plus one frame set, and a dropped set costs
+  no pixel conversion;
+- one worker thread takes the newest set, converts it to a ``FrameSet``
+  (``inputs.FrameAssembler``), attaches its ground truth, calls ``TrackSession.process``
+  and publishes the step with the frame set's stamp (``~/joints`` last, which is what
+  ``bag_player --lockstep`` waits for).
 
 Inputs per camera (``cameras`` entries are namespaces ``<cam>`` or image topics such as
 ``/camera1/color/image_raw``, see ``inputs.camera_input``): the image (``transport.<cam>``:
@@ -212,8 +215,7 @@ class TrackerNode(Node):
                 "parameter initial_pose")
         self.log = self.get_logger()
         self._lock = threading.Lock()
-        self._slot: LatestSlot[tuple[FrameSet, float, dict[str, tuple[int, str]]]] = \
-            LatestSlot()
+        self._slot: LatestSlot[tuple[SyncedSet, float]] = LatestSlot()
         self._warned: dict[str, float] = {}
         self._times = diagnostics.StepTimes()
         self._ground_truth: OrderedDict[int, np.ndarray] = OrderedDict()
@@ -427,31 +429,44 @@ class TrackerNode(Node):
             self.sync.poll(time.monotonic())
 
     def _on_set(self, synced: SyncedSet) -> None:
-        """A complete set (of the cameras that delivered): convert and hand over."""
+        """A complete set (of the cameras that delivered): hand it over as it is.
+
+        The pixels are converted by the worker when it takes the set (:meth:`_frame_set`),
+        so a set that a newer one replaces in the mailbox before the tracker is free costs
+        the executor nothing beyond reading the headers (at 20 sets per second into a 10 Hz
+        tracker, half of them).
+        """
         first = synced.stamp_ns if self._sequence is None else self._sequence[0]
         self._sequence = (first, synced.stamp_ns)
+        now = time.monotonic()
+        if self._first_set_s is None:
+            self._first_set_s = now
+        self._slot.put((synced, now))
+
+    def _frame_set(self, synced: SyncedSet
+                   ) -> tuple[FrameSet, dict[str, tuple[int, str]]] | None:
+        """The frame set of ``synced`` and each image's (stamp, frame id); None if skipped."""
         present = [i for i in range(len(self.cameras))
                    if ABSENT not in synced.messages[2 * i:2 * i + 2]]
         images = [synced.messages[2 * i] for i in present]
         infos = [synced.messages[2 * i + 1] for i in present]
         try:
-            frame_set = self.assembler.assemble(
-                synced.stamp_ns, images, infos, cameras=[self.cameras[i] for i in present],
-                decode=self._decode)
+            with self._lock:  # the extrinsics and the TF tree are filled by callbacks
+                frame_set = self.assembler.assemble(
+                    synced.stamp_ns, images, infos, cameras=[self.cameras[i] for i in present],
+                    decode=self._decode)
         except MessageError as err:
             self._skip(error_kind(err), str(err))
-            return
+            return None
         headers = {self.cameras[i]: (header_stamp_ns(im), im.header.frame_id)
                    for i, im in zip(present, images, strict=True)}
-        now = time.monotonic()
-        if self._first_set_s is None:
-            self._first_set_s = now
-        self._slot.put((frame_set, now, headers))
+        return frame_set, headers
 
     def _on_extrinsics(self, msg: Any, cam: CameraInput) -> None:
         topic = self.resolve_topic_name(cam.extrinsics_topic)
         try:
-            self.assembler.extrinsics_from_transform(msg, topic, topic, camera=cam.name)
+            with self._lock:
+                self.assembler.extrinsics_from_transform(msg, topic, topic, camera=cam.name)
         except MessageError as err:
             self.warn(f"extrinsics.{topic}", str(err))
 
@@ -459,7 +474,8 @@ class TrackerNode(Node):
         """Every transform joins the tree (cameras may be configured after it arrived)."""
         for tf in msg.transforms:
             try:
-                self._tree.add(tf, static, topic)
+                with self._lock:
+                    self._tree.add(tf, static, topic)
             except MessageError as err:
                 self.warn(f"extrinsics.{topic}", str(err))
 
@@ -506,7 +522,11 @@ class TrackerNode(Node):
             item = self._slot.take(timeout_s=0.2)
             if item is None:
                 continue
-            frame_set, arrived, headers = item
+            synced, arrived = item
+            built = self._frame_set(synced)
+            if built is None:
+                continue
+            frame_set, headers = built
             try:
                 self._process(frame_set, arrived, headers)
             except Exception as err:  # noqa: BLE001 - one bad set must not end the node
