@@ -199,7 +199,6 @@ class DiagnosticsListener:
         self._context.try_shutdown()
         self._thread.join(timeout=5.0)
 
-
     def number(self, key: str) -> float | None:
         """The newest value of ``key`` as a number; None if not reported yet or ``nan``."""
         value = self.last.get(key)
