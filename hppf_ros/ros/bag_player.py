@@ -290,6 +290,8 @@ class PlaybackClock:
         self._bag_ref = bag_start_ns
         self._wall_ref = time.monotonic_ns()
         self._paused_at: int | None = bag_start_ns
+        self._paused_wall: int | None = None
+        self._credit_ns = 0
 
     def now_ns(self) -> int:
         """Current bag time [ns]."""
@@ -306,16 +308,40 @@ class PlaybackClock:
         """Freeze the bag time (lockstep wait)."""
         with self._lock:
             if self._paused_at is None:
+                self._paused_wall = time.monotonic_ns()
                 self._paused_at = (self._bag_ref
-                                   + int((time.monotonic_ns() - self._wall_ref) * self.rate))
+                                   + int((self._paused_wall - self._wall_ref) * self.rate))
 
     def resume(self) -> None:
-        """Let the bag time run on from where it was frozen."""
+        """Let the bag time run on from where it was frozen.
+
+        The wait is kept as credit for :meth:`catch_up`: a tracker that took longer than a
+        frame interval to answer gets the next set at once, not one more interval later.
+        """
         with self._lock:
             if self._paused_at is not None:
+                now = time.monotonic_ns()
+                if self._paused_wall is not None:
+                    self._credit_ns += int((now - self._paused_wall) * self.rate)
                 self._bag_ref = self._paused_at
-                self._wall_ref = time.monotonic_ns()
+                self._wall_ref = now
                 self._paused_at = None
+                self._paused_wall = None
+
+    def catch_up(self, bag_ns: int) -> None:
+        """Spend the lockstep credit: move the bag time on towards ``bag_ns``, never past it.
+
+        So lock-step replay keeps the bag's pace when the tracker is faster than it, and
+        runs at the tracker's pace (no idle interval after each answer) when it is slower;
+        ``/clock`` never shows a time beyond the next message.
+        """
+        with self._lock:
+            if self._credit_ns <= 0 or self._paused_at is not None:
+                self._credit_ns = 0
+                return
+            now = self._bag_ref + int((time.monotonic_ns() - self._wall_ref) * self.rate)
+            self._bag_ref += max(0, min(self._credit_ns, bag_ns - now))
+            self._credit_ns = 0
 
     def restart(self, bag_ns: int) -> None:
         """Jump to bag time ``bag_ns`` now (start of a loop)."""
@@ -323,6 +349,8 @@ class PlaybackClock:
             self._bag_ref = bag_ns
             self._wall_ref = time.monotonic_ns()
             self._paused_at = None
+            self._paused_wall = None
+            self._credit_ns = 0
 
 
 # ---------------------------------------------------------------- the ROS node
@@ -503,6 +531,7 @@ class BagPlayer:
         last_ns = None
         with contextlib.closing(self.source.groups(offset_ns)) as groups:
             for group in groups:
+                self.clock.catch_up(group.time_ns)
                 if self.stop.sleep(self.clock.wall_delay_s(group.time_ns)):
                     break
                 self._play_group(group)
