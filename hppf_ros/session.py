@@ -167,10 +167,12 @@ class TrackSession:
     # -- inputs besides frame sets ------------------------------------------------------
 
     def set_background(self, camera: str, frames: Any) -> None:
-        """Empty-room frames of ``camera``: its Gaussian background model from the next start.
+        """Empty-room frames of ``camera``: its Gaussian background model.
 
-        Handed to the tracker at once; a running track keeps its models until it
-        re-initialises (a model swapped mid-track would change what the filter weighs).
+        Handed to the tracker at once: given before the first frame set, the track starts
+        with it; given mid-track (a live node whose latched frames arrive late), the next
+        frame set is observed with it, without a re-initialisation (tracking is never held
+        back waiting for background frames).
         """
         self.tracker.set_background(camera, frames)
         self.background_frames[camera] = len(frames)
