@@ -166,7 +166,7 @@ def test_long_walk_joins_the_root_path_and_stays_in_the_room():
     names = accuracy.LONG_SEQUENCES["walking-long"][0]
     clips = [load_clip(n) for n in names]
     joined = concatenate_clips(clips, "walking-long",
-                               accuracy.LONG_SEQUENCES["walking-long"][1])
+                               *accuracy.LONG_SEQUENCES["walking-long"][1:])
     assert joined.seconds >= 15.0
     pelvis = joined.joints15[:, 0, :2]
     joins = np.cumsum([c.n_frames for c in clips])[:-1]
@@ -175,8 +175,18 @@ def test_long_walk_joins_the_root_path_and_stays_in_the_room():
     assert step[joins - 1].max() < 1e-9 and step.max() < 0.05
     # back and forth: the whole 16.6 s path fits a 3 x 5 m floor
     assert np.ptp(pelvis, axis=0).max() < 5.0
-    # the clips' own motion is kept: pairwise distances within a clip are unchanged
-    first = clips[1].joints15[::60, 0, :2]
-    moved = pelvis[joins[0]:joins[1]:60]
-    np.testing.assert_allclose(np.linalg.norm(first - first[0], axis=1),
-                               np.linalg.norm(moved - moved[0], axis=1), atol=1e-9)
+    # the clip's own steps are kept (turned): per-sample pelvis speed and the body's shape
+    own = np.linalg.norm(np.diff(clips[1].joints15[:, 0, :2], axis=0), axis=1)
+    np.testing.assert_allclose(step[joins[0]:joins[1] - 1], own, atol=1e-9)
+    width = np.linalg.norm(clips[1].joints15[:, 8] - clips[1].joints15[:, 11], axis=1)
+    np.testing.assert_allclose(np.linalg.norm(joined.joints15[joins[0]:joins[1], 8]
+                                              - joined.joints15[joins[0]:joins[1], 11],
+                                              axis=1), width, atol=1e-9)
+    # and the heading turns round smoothly over the first second: <= 3 deg per sample
+    hips = joined.joints15[:, 8, :2] - joined.joints15[:, 11, :2]
+    yaw = np.unwrap(np.arctan2(hips[:, 1], hips[:, 0]))
+    turn = yaw[joins[0] + 120] - yaw[joins[0] - 1]
+    own_turn = np.unwrap(np.arctan2(*(clips[1].joints15[[0, 120], 8, :2]
+                                      - clips[1].joints15[[0, 120], 11, :2]).T[::-1]))
+    assert abs(abs(turn - (own_turn[1] - own_turn[0])) - np.pi) < 1e-6
+    assert np.abs(np.diff(yaw[joins[0] - 1:joins[0] + 121])).max() < np.radians(3.0)

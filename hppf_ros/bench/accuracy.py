@@ -34,8 +34,9 @@ Experiments (hppf.md section 6; the paper's tables 1-4):
   realistic imaging (``<sequence>+realistic``: shadow, blur, drift, shot noise, JPEG,
   docs/synthetic-imaging.md; background frames under the same effects);
 * ``long``: the HPPF at budget 200 over full-length (>= 15 s) sequences, beside the
-  ``sequences`` runs: ``walking-long`` (five CMU 07 walks in a row, turning round at each
-  join so the walk stays in the room) and ``punching-long`` (the whole 15.4 s punch clip).
+  ``sequences`` runs: ``walking-long`` (five CMU 07 walks in a row, turning round over
+  the first second after each join so the walk stays in the room) and ``punching-long``
+  (the whole 15.4 s punch clip).
 
 Every cell runs ``seeds`` seeds; the JSON keeps every run (per-frame errors, total and per
 joint group) and the aggregate (mean and standard deviation over seeds of each run's mean).
@@ -75,11 +76,12 @@ SEQUENCES: dict[str, tuple[str, float, float | None]] = {
     "jogging": ("cmu_02_03_jog", 0.0, None),
     "punching": ("cmu_02_05_punch", 2.0, 3.0),
 }
-#: Full-length sequences: name -> (shipped clips played in a row, turn at each join, deg).
-LONG_SEQUENCES: dict[str, tuple[tuple[str, ...], float]] = {
+#: Full-length sequences: name -> (shipped clips played in a row, turn at each join in deg,
+#: spread over s of the next clip).
+LONG_SEQUENCES: dict[str, tuple[tuple[str, ...], float, float]] = {
     "walking-long": (("cmu_07_01_walk", "cmu_07_02_walk", "cmu_07_03_walk", "cmu_07_05_walk",
-                      "cmu_07_06_walk"), 180.0),
-    "punching-long": (("cmu_02_05_punch",), 0.0),
+                      "cmu_07_06_walk"), 180.0, 1.0),
+    "punching-long": (("cmu_02_05_punch",), 0.0, 0.0),
 }
 #: Suffix of a sequence name that renders it with realistic imaging.
 REALISTIC = "+realistic"
@@ -214,11 +216,12 @@ def sequence_root(name: str, cache_dir: str | Path | None = None) -> Path:
         if len(clips) > 1:
             from hppf_ros.data.clips import concatenate_clips, load_clip, save_clip
 
+            _, turn_deg, turn_s = LONG_SEQUENCES[base]
             path = (Path(cache_dir) if cache_dir is not None else default_cache_dir()) \
-                / "clips" / f"{base}.npz"
+                / "clips" / f"{base}-turn{turn_deg:g}-in{turn_s:g}s.npz"
             if not path.is_file():
-                save_clip(concatenate_clips([load_clip(c) for c in clips], base,
-                                            LONG_SEQUENCES[base][1]), path)
+                save_clip(concatenate_clips([load_clip(c) for c in clips], base, turn_deg,
+                                            turn_s), path)
             clip = str(path)
     return cached_sequence(clip, dataclasses.replace(params, imaging=imaging), DEFAULT_SEED,
                            cache_dir)

@@ -174,16 +174,28 @@ def _heading_rad(clip: Clip, i: int) -> float:
     return math.atan2(left[1], left[0])     # the hip line's angle; the facing is 90 deg off
 
 
-def concatenate_clips(clips: Sequence[Clip], name: str, turn_deg: float = 0.0) -> Clip:
+def _rot_z(angle: np.ndarray) -> np.ndarray:
+    """Rotations ``(..., 3, 3)`` about the vertical by ``angle`` rad."""
+    c, s = np.cos(angle), np.sin(angle)
+    out = np.zeros(np.shape(angle) + (3, 3))
+    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1] = c, -s, s, c
+    out[..., 2, 2] = 1.0
+    return out
+
+
+def concatenate_clips(clips: Sequence[Clip], name: str, turn_deg: float = 0.0,
+                      turn_s: float = 0.0) -> Clip:
     """The clips played one after the other as one clip, the root path joined.
 
     Each clip is turned about the vertical and shifted so that its first sample's heading
     (hip line) and pelvis position (horizontal) are those of the previous clip's last
     sample, so the root trajectory is continuous; the limbs' pose jumps at each join (a
-    different gait phase), as at a cut. ``turn_deg`` adds a turn at each join: straight
-    walks joined with 0 leave any room (five CMU 07 walks make 18 m), with 180 the subject
-    walks back and forth (turning round within one sample). All clips need the same rate
-    and skeleton.
+    different gait phase), as at a cut. ``turn_deg`` adds a turn at each join, spread
+    (smoothstep) over the next clip's first ``turn_s`` seconds: the pelvis path is rebuilt
+    from the clip's own steps turned by the angle reached at each sample, so it stays
+    continuous and bends. Straight walks joined with no turn leave any room (five CMU 07
+    walks make 18 m); with 180 deg over 1 s the subject walks back and forth, turning on a
+    ~0.4 m radius. All clips need the same rate and skeleton.
     """
     if not clips:
         raise ClipError(f"{name}: no clips to concatenate")
@@ -197,22 +209,25 @@ def concatenate_clips(clips: Sequence[Clip], name: str, turn_deg: float = 0.0) -
     rotations = [first.rotations]
     prev = first
     for c in clips[1:]:
-        turn = _heading_rad(prev, prev.n_frames - 1) - _heading_rad(c, 0) \
-            + math.radians(turn_deg)
-        rz = np.array([[math.cos(turn), -math.sin(turn), 0.0],
-                       [math.sin(turn), math.cos(turn), 0.0], [0.0, 0.0, 1.0]])
-        end = positions[-1][-1]
-        pelvis_end = end[list(prev.joint_names).index("LeftUpLeg")] * 0.5 \
-            + end[list(prev.joint_names).index("RightUpLeg")] * 0.5
-        pos = c.positions.astype(float) @ rz.T
-        pelvis0 = c.joints15[0, 0] @ rz.T
-        shift = np.array([pelvis_end[0] - pelvis0[0], pelvis_end[1] - pelvis0[1], 0.0])
-        pos = pos + shift
-        rot = c.rotations.astype(float).copy()
+        base = _heading_rad(prev, prev.n_frames - 1) - _heading_rad(c, 0)
+        n_turn = max(int(round(turn_s * c.fps)), 1)
+        x = np.minimum(np.arange(c.n_frames) / n_turn, 1.0) if turn_s > 0 else \
+            np.ones(c.n_frames)
+        angle = base + math.radians(turn_deg) * x * x * (3.0 - 2.0 * x)
+        rz = _rot_z(angle)                                   # (T, 3, 3)
+        pelvis = c.joints15[:, 0].copy()
+        pelvis[:, 2] = 0.0
+        steps = np.einsum("tij,tj->ti", rz[1:], np.diff(pelvis, axis=0))
+        q = np.zeros_like(pelvis)
+        q[:, :2] = prev.joints15[-1, 0, :2]       # the previous clip's last pelvis
+        q[1:] += np.cumsum(steps, axis=0)
+        pos = np.einsum("tij,tkj->tki", rz, c.positions.astype(float) - pelvis[:, None]) \
+            + q[:, None]
         root = c.parents < 0
-        rot[:, root] = rz @ rot[:, root]
+        rot = c.rotations.astype(float).copy()
+        rot[:, root] = rz[:, None] @ rot[:, root]
         positions.append(pos)
-        roots.append(c.root_translation @ rz.T + shift)
+        roots.append(np.einsum("tij,tj->ti", rz, c.root_translation - pelvis) + q)
         rotations.append(rot)
         prev = dataclasses.replace(c, positions=pos)
     return dataclasses.replace(
