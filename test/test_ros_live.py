@@ -60,6 +60,9 @@ def test_free_running_rig_is_tracked_by_a_node_given_only_its_cameras(bag, tmp_p
                    tmp_path / "node.log")
     try:
         answered = probe.wait_for(lambda m: len(m[JOINTS]) >= ANSWERS, 45)
+        # /diagnostics is periodic (1 s): wait for a report that has seen those sets
+        probe.wait_for(lambda m: m["/diagnostics"] and int(diagnostic_values(
+            m["/diagnostics"][-1]).get("sync.complete_sets", "0")) >= ANSWERS, 5)
         values = diagnostic_values(probe.got("/diagnostics")[-1])
     finally:
         node_code = node.stop()
