@@ -585,7 +585,7 @@ def check_config(cfg: Any, prefix: str = "") -> None:
     _check_section(cfg, prefix)
 
 
-def _unknown_key(dotted: str, extra: tuple[str, ...] = ()) -> ConfigError:
+def unknown_key(dotted: str, extra: tuple[str, ...] = ()) -> ConfigError:
     """The error of an unknown key, suggesting the nearest known one (difflib)."""
     known = [*constraints(), *(f.name for f in dataclasses.fields(TrackerConfig)), *extra]
     near = difflib.get_close_matches(dotted, known, n=1, cutoff=0.6)
@@ -599,7 +599,7 @@ def _build(data: Mapping[str, Any], cls: type[T], prefix: str) -> T:
     for key, value in data.items():
         dotted = f"{prefix}{key}"
         if key not in types_:
-            raise _unknown_key(dotted)
+            raise unknown_key(dotted)
         tp = types_[key]
         if _is_dataclass_type(tp):
             if not isinstance(value, Mapping):
@@ -648,7 +648,7 @@ def with_overrides(cfg: T, flat: Mapping[str, Any]) -> T:
     merged = flatten(cfg)
     for key in flat:
         if key not in merged:
-            raise _unknown_key(key)
+            raise unknown_key(key)
     merged.update(flat)
     return from_flat(merged, type(cfg))
 
@@ -687,7 +687,7 @@ def _ros_parameters(path: Path, data: Mapping[str, Any],
         if is_node_only(key):
             continue
         if key not in constraints():
-            raise ConfigError(f"{path}: {_unknown_key(key, node_names)}")
+            raise ConfigError(f"{path}: {unknown_key(key, node_names)}")
         flat[key] = value
     return nest(flat)
 

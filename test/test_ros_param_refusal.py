@@ -32,6 +32,9 @@ from ros_testing import VENV_BIN, env_with
                              "filter.survival: got 0.0, expected a value in (0, 1]"),
     ("algorithm:=foo", "tracker_node: error: parameters of node hppf_tracker: algorithm: "
                        "got 'foo', expected one of hppf, apf, sir"),
+    ("filter.lost_frame:=3", "tracker_node: error: parameters of node hppf_tracker: unknown "
+                             "configuration key 'filter.lost_frame' (did you mean "
+                             "'filter.lost_frames'?)"),
 ])
 def test_bad_override_is_one_line_and_exit_status_2(override, expected):
     out = subprocess.run([str(VENV_BIN / "tracker_node"), "--ros-args", "-p", override],

@@ -51,12 +51,22 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from hppf_ros.config import ConfigError, Constraint, TrackerConfig, constraints, flatten, from_flat
+from hppf_ros.config import (
+    ConfigError,
+    Constraint,
+    TrackerConfig,
+    constraints,
+    flatten,
+    from_flat,
+    is_node_only,
+    unknown_key,
+)
 from hppf_ros.joints import N_JOINTS
 from hppf_ros.node_params import NODE_PARAMETERS, SYNC_MODES
 from hppf_ros.session import INIT_SOURCES
 
-__all__ = ["NODE_PARAMETERS", "SYNC_MODES", "NodeParams", "core_descriptors", "declare_core",
+__all__ = ["NODE_PARAMETERS", "SYNC_MODES", "NodeParams", "check_overrides", "core_descriptors",
+           "declare_core",
            "declare_extrinsics", "declare_node", "declare_transport"]
 
 
@@ -124,6 +134,22 @@ def declare_core(node: Node) -> TrackerConfig:
         return from_flat(flat)
     except ConfigError as err:
         raise ConfigError(f"parameters of node {node.get_name()}: {err}") from err
+
+
+def check_overrides(node: Node) -> None:
+    """Refuse ``-p`` / params-file values no parameter of the node takes.
+
+    rclpy keeps an override for an undeclared name and never uses it, so a typo
+    (``particels: 500``) would silently leave the default; YAML and flags refuse it, so does
+    the node, with the nearest known name. ``_parameter_overrides`` is rclpy's own record of
+    them (it has no public accessor).
+    """
+    for name in getattr(node, "_parameter_overrides", {}):
+        # an empty section in a params file (``transport: {}``) arrives as its own name
+        if node.has_parameter(name) or is_node_only(name) or is_node_only(f"{name}.x"):
+            continue
+        raise ConfigError(f"parameters of node {node.get_name()}: "
+                          f"{unknown_key(name, tuple(NODE_PARAMETERS))}")
 
 
 def _plain(value: Any) -> Any:

@@ -139,7 +139,13 @@ from hppf_ros.ros.inputs import (
     image_from_cdr,
 )
 from hppf_ros.ros.mailbox import LatestSlot
-from hppf_ros.ros.params import declare_core, declare_extrinsics, declare_node, declare_transport
+from hppf_ros.ros.params import (
+    check_overrides,
+    declare_core,
+    declare_extrinsics,
+    declare_node,
+    declare_transport,
+)
 from hppf_ros.ros.sync import (
     ABSENT,
     ApproximateTimeSynchronizer,
@@ -206,6 +212,7 @@ class TrackerNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self.config = declare_core(self)
         self.params = declare_node(self)
+        check_overrides(self)
         self.session = TrackSession(self.config, init_source=self.params.init_source,
                                     reacquire=True, keep_up=True,
                                     body_id=self.params.body_id or None)
