@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -131,7 +132,6 @@ def register(subparsers: Any) -> None:
 def run_speed(args: argparse.Namespace) -> int:
     """Run the speed bench, print the table, write JSON/Markdown."""
     from hppf_ros.bench import report, speed
-    from hppf_ros.data.outputs import atomic_write_json, atomic_write_text, markdown
     from hppf_ros.filters import ALGORITHMS
 
     bad = [a for a in args.algorithm if a not in ALGORITHMS]
@@ -149,11 +149,19 @@ def run_speed(args: argparse.Namespace) -> int:
     for name, t in result["targets"].items():
         print(f"target {name}: {t['measured']} vs {t['target']}: "
               f"{'not measured' if t['met'] is None else ('met' if t['met'] else 'NOT met')}")
+    _write_json_markdown(args, result, report.speed_markdown)
+    return 0
+
+
+def _write_json_markdown(args: argparse.Namespace, result: dict,
+                         to_markdown: Callable[[dict], str]) -> None:
+    """``--json`` and ``--markdown`` of a bench result, each written atomically and marked."""
+    from hppf_ros.data.outputs import atomic_write_json, atomic_write_text, markdown
+
     if args.json:
         atomic_write_json(args.json, result)
     if args.markdown:
-        atomic_write_text(args.markdown, markdown(report.speed_markdown(result)))
-    return 0
+        atomic_write_text(args.markdown, markdown(to_markdown(result)))
 
 
 def run_accuracy(args: argparse.Namespace) -> int:
@@ -195,7 +203,6 @@ def run_accuracy(args: argparse.Namespace) -> int:
 def run_init(args: argparse.Namespace) -> int:
     """Run the initialisation bench; print the goals; write JSON and Markdown."""
     from hppf_ros.bench import init
-    from hppf_ros.data.outputs import atomic_write_json, atomic_write_text, markdown
 
     if args.seeds < 1 or args.starts < 1 or args.jobs < 1:
         print(f"hppf bench init: error: --seeds, --starts and --jobs must be >= 1 (got "
@@ -208,10 +215,7 @@ def run_init(args: argparse.Namespace) -> int:
     for g in result["goals"]:
         print(f"goal: {g['goal']}: {g['reached']} (target {g['target']}) "
               f"{'met' if g['met'] else 'NOT met, gap ' + str(g['gap'])}")
-    if args.json:
-        atomic_write_json(args.json, result)
-    if args.markdown:
-        atomic_write_text(args.markdown, markdown(init.markdown_report(result)))
+    _write_json_markdown(args, result, init.markdown_report)
     return 0
 
 
