@@ -52,7 +52,7 @@ from __future__ import annotations
 import numpy as np
 
 from hppf_ros.likelihood.footprint import Footprints
-from hppf_ros.likelihood.jit import compile_loops, use_compiled
+from hppf_ros.likelihood.jit import compile_loops, compile_parallel, n_chunks, prange, use_compiled
 from hppf_ros.likelihood.occlusion import covered
 from hppf_ros.model.shape import N_PARTS
 from hppf_ros.observe import box_sums, pixel_index, take
@@ -128,89 +128,107 @@ def model_boxes(part_boxes: np.ndarray, growth: float, shape: tuple[int, int]) -
     return np.nan_to_num(boxes, nan=0.0).astype(np.int64)
 
 
-def _area_loops(c: int, corners: np.ndarray, depth: np.ndarray, box: np.ndarray,
-                lines: np.ndarray, coef: np.ndarray, cells: float, mask: np.ndarray,
-                area_out: np.ndarray, on_fg_out: np.ndarray) -> None:
-    """``A`` and ``I`` of camera ``c`` for every particle (the compiled path of :func:`counts`).
+def _particle_area(c: int, p: int, corners: np.ndarray, depth: np.ndarray, box: np.ndarray,
+                   lines: np.ndarray, coef: np.ndarray, cells: float, mask: np.ndarray,
+                   occluders: np.ndarray) -> tuple[float, float]:
+    """``(A, I)`` of particle ``p`` in camera ``c``, float64 (one iteration of :func:`_area_loops`).
 
     Per part and sample: the point and area of :func:`samples` (same float32 operations in
     the same order), dropped when a nearer part's quad holds it (the tests of
     :func:`hppf_ros.likelihood.occlusion.covered`) or when it is outside the image
-    (``pixel_index``'s rule), else summed into ``area_out[p]`` and, on foreground, into
-    ``on_fg_out[p]`` (float64).
+    (``pixel_index``'s rule), else summed into ``A`` and, on foreground, into ``I``.
+    ``occluders`` is scratch of at least 10 entries.
     """
     height, width = mask.shape
-    n_part, n_k, n_s = depth.shape[1], depth.shape[2], coef.shape[0]
+    n_k, n_s = depth.shape[2], coef.shape[0]
     half = corners.dtype.type(0.5)
-    occluders = np.empty(n_k, np.intp)
-    for p in range(n_part):
-        total = 0.0
-        on_fg = 0.0
-        for k in range(n_k):
-            cu0, cu1, cu2, cu3 = (corners[0, 0, c, p, k], corners[0, 1, c, p, k],
-                                  corners[0, 2, c, p, k], corners[0, 3, c, p, k])
-            cv0, cv1, cv2, cv3 = (corners[1, 0, c, p, k], corners[1, 1, c, p, k],
-                                  corners[1, 2, c, p, k], corners[1, 3, c, p, k])
-            j0 = (cu3 - cu0) * (cv1 - cv0) - (cv3 - cv0) * (cu1 - cu0)
-            j1 = (cu2 - cu1) * (cv1 - cv0) - (cv2 - cv1) * (cu1 - cu0)
-            j2 = (cu2 - cu1) * (cv2 - cv3) - (cv2 - cv1) * (cu2 - cu3)
-            j3 = (cu3 - cu0) * (cv2 - cv3) - (cv3 - cv0) * (cu2 - cu3)
-            dk = depth[c, p, k]
-            n_occ = 0  # the occluder candidates of (c, p, k), as candidate_pairs picks them
-            for j in range(n_k):
-                if (depth[c, p, j] < dk
-                        and box[0, c, p, j] < box[2, c, p, k]
-                        and box[0, c, p, k] < box[2, c, p, j]
-                        and box[1, c, p, j] < box[3, c, p, k]
-                        and box[1, c, p, k] < box[3, c, p, j]):
-                    occluders[n_occ] = j
-                    n_occ += 1
-            for s in range(n_s):
-                w0, w1, w2, w3 = coef[s, 0], coef[s, 1], coef[s, 2], coef[s, 3]
-                x = w0 * cu0
-                x += w1 * cu1
-                x += w2 * cu2
-                x += w3 * cu3
-                y = w0 * cv0
-                y += w1 * cv1
-                y += w2 * cv2
-                y += w3 * cv3
-                jac = w0 * j0
-                jac += w1 * j1
-                jac += w2 * j2
-                jac += w3 * j3
-                a = abs(jac) / cells
-                if a != a:  # NaN area (part not in front): NumPy's w = NaN * 0 spreads it
-                    total += a
-                    on_fg += a
-                    continue
-                col = x + half
-                row = y + half
-                if not (col >= 0 and col < width and row >= 0 and row < height):
-                    continue
-                hidden = False
-                for q in range(n_occ):
-                    j = occluders[q]
-                    if (lines[0, 0, c, p, j] * x + lines[0, 1, c, p, j] * y
-                            + lines[0, 2, c, p, j] > 0
-                            and lines[1, 0, c, p, j] * x + lines[1, 1, c, p, j] * y
-                            + lines[1, 2, c, p, j] > 0
-                            and lines[2, 0, c, p, j] * x + lines[2, 1, c, p, j] * y
-                            + lines[2, 2, c, p, j] > 0
-                            and lines[3, 0, c, p, j] * x + lines[3, 1, c, p, j] * y
-                            + lines[3, 2, c, p, j] > 0):
-                        hidden = True
-                        break
-                if hidden:
-                    continue
+    total = 0.0
+    on_fg = 0.0
+    for k in range(n_k):
+        cu0, cu1, cu2, cu3 = (corners[0, 0, c, p, k], corners[0, 1, c, p, k],
+                              corners[0, 2, c, p, k], corners[0, 3, c, p, k])
+        cv0, cv1, cv2, cv3 = (corners[1, 0, c, p, k], corners[1, 1, c, p, k],
+                              corners[1, 2, c, p, k], corners[1, 3, c, p, k])
+        j0 = (cu3 - cu0) * (cv1 - cv0) - (cv3 - cv0) * (cu1 - cu0)
+        j1 = (cu2 - cu1) * (cv1 - cv0) - (cv2 - cv1) * (cu1 - cu0)
+        j2 = (cu2 - cu1) * (cv2 - cv3) - (cv2 - cv1) * (cu2 - cu3)
+        j3 = (cu3 - cu0) * (cv2 - cv3) - (cv3 - cv0) * (cu2 - cu3)
+        dk = depth[c, p, k]
+        n_occ = 0  # the occluder candidates of (c, p, k), as candidate_pairs picks them
+        for j in range(n_k):
+            if (depth[c, p, j] < dk
+                    and box[0, c, p, j] < box[2, c, p, k]
+                    and box[0, c, p, k] < box[2, c, p, j]
+                    and box[1, c, p, j] < box[3, c, p, k]
+                    and box[1, c, p, k] < box[3, c, p, j]):
+                occluders[n_occ] = j
+                n_occ += 1
+        for s in range(n_s):
+            w0, w1, w2, w3 = coef[s, 0], coef[s, 1], coef[s, 2], coef[s, 3]
+            x = w0 * cu0
+            x += w1 * cu1
+            x += w2 * cu2
+            x += w3 * cu3
+            y = w0 * cv0
+            y += w1 * cv1
+            y += w2 * cv2
+            y += w3 * cv3
+            jac = w0 * j0
+            jac += w1 * j1
+            jac += w2 * j2
+            jac += w3 * j3
+            a = abs(jac) / cells
+            if a != a:  # NaN area (part not in front): NumPy's w = NaN * 0 spreads it
                 total += a
-                if mask[int(row), int(col)]:
-                    on_fg += a
-        area_out[p] = total
-        on_fg_out[p] = on_fg
+                on_fg += a
+                continue
+            col = x + half
+            row = y + half
+            if not (col >= 0 and col < width and row >= 0 and row < height):
+                continue
+            hidden = False
+            for q in range(n_occ):
+                j = occluders[q]
+                if (lines[0, 0, c, p, j] * x + lines[0, 1, c, p, j] * y
+                        + lines[0, 2, c, p, j] > 0
+                        and lines[1, 0, c, p, j] * x + lines[1, 1, c, p, j] * y
+                        + lines[1, 2, c, p, j] > 0
+                        and lines[2, 0, c, p, j] * x + lines[2, 1, c, p, j] * y
+                        + lines[2, 2, c, p, j] > 0
+                        and lines[3, 0, c, p, j] * x + lines[3, 1, c, p, j] * y
+                        + lines[3, 2, c, p, j] > 0):
+                    hidden = True
+                    break
+            if hidden:
+                continue
+            total += a
+            if mask[int(row), int(col)]:
+                on_fg += a
+    return total, on_fg
 
 
-_area_kernel = compile_loops(_area_loops)
+_particle_area = compile_loops(_particle_area) or _particle_area  # called by the loop below
+
+
+def _area_loops(c: int, corners: np.ndarray, depth: np.ndarray, box: np.ndarray,
+                lines: np.ndarray, coef: np.ndarray, cells: float, mask: np.ndarray,
+                area_out: np.ndarray, on_fg_out: np.ndarray, chunks: int) -> None:
+    """``A`` and ``I`` of camera ``c`` for every particle (the compiled path of :func:`counts`).
+
+    :func:`_particle_area` per particle, the particles cut into ``chunks`` that run in
+    parallel (one scratch array per chunk); every particle's sums are its own.
+    """
+    n_part, n_k = depth.shape[1], depth.shape[2]
+    for chunk in prange(chunks):
+        occluders = np.empty(n_k, np.intp)
+        for p in range(chunk * n_part // chunks, (chunk + 1) * n_part // chunks):
+            total, on_fg = _particle_area(c, p, corners, depth, box, lines, coef, cells, mask,
+                                          occluders)
+            area_out[p] = total
+            on_fg_out[p] = on_fg
+
+
+_area_kernel = compile_parallel(_area_loops)
 
 
 def counts(fp: Footprints, foregrounds: list[np.ndarray], integrals: list[np.ndarray],
@@ -229,9 +247,10 @@ def counts(fp: Footprints, foregrounds: list[np.ndarray], integrals: list[np.nda
         dt = fp.corners.dtype
         coef = grid(n_along, n_across).astype(dt)
         cells = dt.type(n_along * n_across)
+        chunks = n_chunks(n_part, n_part)
         for c, (mask, integral) in enumerate(zip(foregrounds, integrals, strict=True)):
             _area_kernel(c, fp.corners, fp.depth, fp.box, fp.lines, coef, cells,
-                         np.ascontiguousarray(mask), A[c], I[c])
+                         np.ascontiguousarray(mask), A[c], I[c], chunks)
             F[c] = box_sums(integral, model_boxes(fp.box[:, c], growth, mask.shape))
         return F, A, I
     u, v, area = samples(fp, n_along, n_across)              # (S, C, P, 10)

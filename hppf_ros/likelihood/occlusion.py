@@ -43,7 +43,7 @@ from __future__ import annotations
 import numpy as np
 
 from hppf_ros.likelihood.footprint import Footprints
-from hppf_ros.likelihood.jit import HAVE_NUMBA, compile_loops, use_compiled
+from hppf_ros.likelihood.jit import HAVE_NUMBA, compile_parallel, n_chunks, prange, use_compiled
 
 __all__ = ["HAVE_NUMBA", "candidate_pairs", "covered", "covered_points_last"]
 
@@ -66,17 +66,21 @@ def candidate_pairs(fp: Footprints, parts: np.ndarray) -> tuple[np.ndarray, ...]
 
 
 def _covered_loops(depth: np.ndarray, box: np.ndarray, lines: np.ndarray, parts: np.ndarray,
-                   u: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
+                   u: np.ndarray, v: np.ndarray, out: np.ndarray, chunks: int) -> None:
     """The compiled form of :func:`covered`: ``u, v, out (C, P, K, N)`` (any strides).
 
     Same tests as :func:`candidate_pairs` (comparisons with NaN fail alike) and the same
     half-plane forms ``(l0 u + l1 v) + l2`` in the dtype of ``lines``; ``all > 0``
-    equals NumPy's ``minimum(...) > 0`` (a NaN form fails both).
+    equals NumPy's ``minimum(...) > 0`` (a NaN form fails both). The (camera, particle)
+    pairs run in ``chunks`` parallel chunks, each writing only its own ``out`` rows.
     """
     n_cam, n_part = depth.shape[0], depth.shape[1]
     n_k, n_pts = parts.shape[0], u.shape[3]
-    for c in range(n_cam):
-        for p in range(n_part):
+    rows = n_cam * n_part
+    for chunk in prange(chunks):
+        for cp in range(chunk * rows // chunks, (chunk + 1) * rows // chunks):
+            c = cp // n_part
+            p = cp % n_part
             for k in range(n_k):
                 i = parts[k]
                 di = depth[c, p, i]
@@ -101,7 +105,7 @@ def _covered_loops(depth: np.ndarray, box: np.ndarray, lines: np.ndarray, parts:
                             out[c, p, k, n] = True
 
 
-_covered_kernel = compile_loops(_covered_loops)
+_covered_kernel = compile_parallel(_covered_loops)
 
 
 def covered_points_last(fp: Footprints, parts: np.ndarray, u: np.ndarray, v: np.ndarray,
@@ -114,7 +118,8 @@ def covered_points_last(fp: Footprints, parts: np.ndarray, u: np.ndarray, v: np.
     parts = np.asarray(parts, dtype=np.intp)
     if use_compiled(use_numba, "covered"):
         out = np.zeros(u.shape, dtype=bool)
-        _covered_kernel(fp.depth, fp.box, fp.lines, parts, u, v, out)
+        _covered_kernel(fp.depth, fp.box, fp.lines, parts, u, v, out,
+                        n_chunks(u.shape[0] * u.shape[1], u.shape[1]))
         return out
     first = _covered_numpy(fp, parts, np.moveaxis(u, -1, 0), np.moveaxis(v, -1, 0))
     return np.moveaxis(first, 0, -1)
@@ -133,7 +138,8 @@ def covered(fp: Footprints, parts: np.ndarray, u: np.ndarray, v: np.ndarray,
     if use_compiled(use_numba, "covered"):
         out = np.zeros(u.shape, dtype=bool)
         _covered_kernel(fp.depth, fp.box, fp.lines, parts, np.moveaxis(u, 0, -1),
-                        np.moveaxis(v, 0, -1), np.moveaxis(out, 0, -1))
+                        np.moveaxis(v, 0, -1), np.moveaxis(out, 0, -1),
+                        n_chunks(u.shape[1] * u.shape[2], u.shape[2]))
         return out
     return _covered_numpy(fp, parts, u, v)
 

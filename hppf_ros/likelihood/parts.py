@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hppf_ros.likelihood.jit import compile_loops, use_compiled
+from hppf_ros.likelihood.jit import compile_loops, compile_parallel, n_chunks, prange, use_compiled
 from hppf_ros.model.shape import N_PARTS, PART_NAMES
 
 
@@ -145,37 +145,50 @@ def _pairwise_sum(values: np.ndarray, n: int) -> float:
     return res
 
 
+def _colour_row(labels: np.ndarray, counted: np.ndarray, ref_flat: np.ndarray,
+                ref_rows: np.ndarray, n_bins: int, out: np.ndarray, r: int,
+                terms: np.ndarray, bins: np.ndarray) -> None:
+    """Row ``r`` of :func:`_colour_loops` into ``out[r]``; ``terms``, ``bins`` are scratch."""
+    n_pts = labels.shape[1]
+    n = 0
+    for i in range(n_pts):
+        b = labels[r, i]
+        ok = counted[r, i] and b >= 0 and b < n_bins
+        bins[i] = b if ok else -1
+        if ok:
+            n += 1
+    base = ref_rows[r] * n_bins
+    for i in range(n_pts):
+        b = bins[i]
+        if b < 0:
+            terms[i] = 0.0
+            continue
+        n_b = 0
+        for q in range(n_pts):
+            if bins[q] == b:
+                n_b += 1
+        terms[i] = np.sqrt(ref_flat[base + b] / (n * n_b))
+    bc = _pairwise_sum(terms, n_pts)
+    out[r] = 1 - np.sqrt(min(max(1 - bc, 0.0), 1.0))
+
+
 def _colour_loops(labels: np.ndarray, counted: np.ndarray, ref_flat: np.ndarray,
-                  ref_rows: np.ndarray, n_bins: int, out: np.ndarray) -> None:
-    """The compiled form of :func:`colour_match` on ``(rows, N)`` labels and counted flags."""
+                  ref_rows: np.ndarray, n_bins: int, out: np.ndarray, chunks: int) -> None:
+    """The compiled form of :func:`colour_match` on ``(rows, N)`` labels and counted flags.
+
+    Rows in ``chunks`` parallel chunks (scratch per chunk); each row's sum is its own.
+    """
     n_rows, n_pts = labels.shape
-    terms = np.zeros(n_pts)
-    bins = np.empty(n_pts, np.int64)
-    for r in range(n_rows):
-        n = 0
-        for i in range(n_pts):
-            b = labels[r, i]
-            ok = counted[r, i] and b >= 0 and b < n_bins
-            bins[i] = b if ok else -1
-            if ok:
-                n += 1
-        base = ref_rows[r] * n_bins
-        for i in range(n_pts):
-            b = bins[i]
-            if b < 0:
-                terms[i] = 0.0
-                continue
-            n_b = 0
-            for q in range(n_pts):
-                if bins[q] == b:
-                    n_b += 1
-            terms[i] = np.sqrt(ref_flat[base + b] / (n * n_b))
-        bc = _pairwise_sum(terms, n_pts)
-        out[r] = 1 - np.sqrt(min(max(1 - bc, 0.0), 1.0))
+    for chunk in prange(chunks):
+        terms = np.zeros(n_pts)
+        bins = np.empty(n_pts, np.int64)
+        for r in range(chunk * n_rows // chunks, (chunk + 1) * n_rows // chunks):
+            _colour_row(labels, counted, ref_flat, ref_rows, n_bins, out, r, terms, bins)
 
 
-_pairwise_sum = compile_loops(_pairwise_sum) or _pairwise_sum  # called by the loop below
-_colour_kernel = compile_loops(_colour_loops)
+_pairwise_sum = compile_loops(_pairwise_sum) or _pairwise_sum  # called by the loops below
+_colour_row = compile_loops(_colour_row) or _colour_row
+_colour_kernel = compile_parallel(_colour_loops)
 
 
 def colour_match(labels: np.ndarray, counted: np.ndarray, reference: np.ndarray,
@@ -195,7 +208,9 @@ def colour_match(labels: np.ndarray, counted: np.ndarray, reference: np.ndarray,
 
     ``use_numba`` (None: when installed) runs the same arithmetic as one compiled loop
     over rows (``n_b`` by counting within the row, NumPy's pairwise sum replicated, rows
-    of up to ``PAIRWISE_BLOCK`` points): bit-identical, 4-5x faster.
+    of up to ``PAIRWISE_BLOCK`` points): bit-identical, 4-5x faster; threaded over rows
+    when the second leading axis (particles, in the likelihood's ``(C, P, K)``) is long
+    enough (:func:`hppf_ros.likelihood.jit.n_chunks`).
     """
     lead = labels.shape[:-1]
     n_pts = labels.shape[-1]
@@ -207,7 +222,8 @@ def colour_match(labels: np.ndarray, counted: np.ndarray, reference: np.ndarray,
         out = np.empty(rows)
         _colour_kernel(np.ascontiguousarray(labels).reshape(rows, n_pts),
                        np.ascontiguousarray(counted, dtype=bool).reshape(rows, n_pts),
-                       ref.reshape(-1), ref_rows, int(n_bins), out)
+                       ref.reshape(-1), ref_rows, int(n_bins), out,
+                       n_chunks(rows, lead[1] if len(lead) > 1 else rows))
         return out.reshape(lead)
     lab = labels.reshape(rows, n_pts).astype(np.intp)
     keep = counted.reshape(rows, n_pts) & (lab >= 0) & (lab < n_bins)
