@@ -71,7 +71,7 @@ from hppf_ros.model.kinematics import joint_positions
 from hppf_ros.model.params import N_PARAMS, check_params
 from hppf_ros.model.shape import BodyShape
 from hppf_ros.motion import ActionPrimitiveModel, MotionModel
-from hppf_ros.observe import Observation, Observer, observe_frame_set
+from hppf_ros.observe import Observation, Observer, Region, observe_frame_set, region_around
 
 #: Previous estimates kept for the motion model (more than any useful AP length D).
 HISTORY_LENGTH = 32
@@ -79,6 +79,14 @@ HISTORY_LENGTH = 32
 #: Fewest cameras a frame set needs to be tracked (of more initial cameras): one view
 #: leaves the depth along its rays unobserved.
 MIN_VIEWS = 2
+
+#: The region a camera is observed in while tracking: the pixel extent of every pose the
+#: last frame set's global likelihood weighed (``BodyLikelihood.body_extent``), grown by
+#: this share of its size on each side and then by ``REGION_MARGIN_PX``. It has to hold
+#: the next cloud's footprints and the boxes around them where the global likelihood
+#: counts foreground (``likelihood.bbox_growth`` of a pose's size) after the body moved.
+REGION_GROWTH = 0.3
+REGION_MARGIN_PX = 16
 
 
 class TrackerError(HppfError, RuntimeError):
@@ -113,6 +121,9 @@ class Tracker:
         self.history: list[np.ndarray] = []
         self.low_confidence_frames = 0
         self._observations: list[Observation] = []
+        #: Observe each camera in a region around the body while tracking (see
+        #: :meth:`observation_regions`); False observes every image whole.
+        self.observe_regions = True
 
     # -- set-up ------------------------------------------------------------------------
 
@@ -239,7 +250,8 @@ class Tracker:
             raise TrackerError("step() before initialise()")
         self._check_views(frame_set)
         start = time.perf_counter()
-        observations = observe_frame_set(frame_set, self.observers)
+        observations = observe_frame_set(frame_set, self.observers,
+                                         self.observation_regions(frame_set))
         self.likelihood.set_observations(observations)
         self._observations = observations
         observation_ms = (time.perf_counter() - start) * 1e3
@@ -251,6 +263,23 @@ class Tracker:
         timings["observation"] = observation_ms
         return self._report(frame_set, result.params, timings, start,
                             result.evaluations.as_dict(), result.refined)
+
+    def observation_regions(self, frame_set: FrameSet) -> dict[str, Region] | None:
+        """Per camera, the pixel box to observe ``frame_set`` in; None: whole images.
+
+        Around where the filter looked in the last frame set (``REGION_GROWTH``,
+        ``REGION_MARGIN_PX``): the body covers a few percent of each image, and the maps
+        are the full-frame ones inside (``Observer.observe``). Whole images right after
+        (re-)initialisation, for a camera the last frame set lacked, while the confidence
+        is below ``filter.lost_confidence`` (the filter may be searching away from its
+        cloud) and with ``observe_regions`` False.
+        """
+        if not self.observe_regions or self.low_confidence_frames > 0 or self.likelihood is None:
+            return None
+        extents = self.likelihood.body_extent()
+        return {view.name: region_around(extents[view.name], REGION_GROWTH, REGION_MARGIN_PX,
+                                         (view.camera.height, view.camera.width))
+                for view in frame_set.views if view.name in extents}
 
     def _report(self, frame_set: FrameSet, params: np.ndarray, timings: dict[str, float],
                 start: float, evaluations: dict[str, int], known: Refined | None = None

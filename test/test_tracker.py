@@ -109,6 +109,34 @@ def test_same_seed_same_estimates_other_seed_differs(sequence):
     assert not np.array_equal(runs[0][-1].params, runs[2][-1].params)
 
 
+def test_observing_regions_around_the_body_gives_the_full_frame_estimates(sequence):
+    """While tracking each camera is observed around the body only: same estimates."""
+    frames = frames_20fps(sequence, 12)
+    sessions = [make_session(sequence, particles=200, seed=3) for _ in range(2)]
+    sessions[1].tracker.observe_regions = False
+    areas = []
+    real = sessions[0].tracker.observation_regions
+
+    def spy(frame_set):
+        regions = real(frame_set)
+        if regions:
+            areas.extend((c1 - c0) * (r1 - r0) / (v.camera.width * v.camera.height)
+                         for v in frame_set.views for c0, r0, c1, r1 in [regions[v.name]])
+        return regions
+
+    sessions[0].tracker.observation_regions = spy
+    cropped, whole = (run(s, sequence, frames)[0] for s in sessions)
+    assert len(areas) == 4 * (len(frames) - 1)             # every camera of every step
+    assert max(areas) < 0.45 and np.mean(areas) < 0.3       # measured 0.12-0.33
+    for a, b in zip(cropped, whole, strict=True):
+        np.testing.assert_array_equal(a.params, b.params)
+        assert a.confidence == b.confidence
+    # searching (low confidence) observes whole images
+    tracker = sessions[0].tracker
+    tracker.low_confidence_frames = 1
+    assert real(sequence.frame_set(frames[-1])) is None
+
+
 def _blank(seq: HumanEvaSequence, frame: int):
     """The frame set of ``frame`` with every view replaced by its empty room."""
     fs = seq.frame_set(frame)

@@ -217,6 +217,7 @@ class BodyLikelihood:
         self._reference: np.ndarray | None = None     # (C, 10, bins)
         self._reference_ok: np.ndarray | None = None  # (C, 10)
         self._geometry: _Geometry | None = None
+        self._extent: np.ndarray | None = None        # (4, C) u0, v0, u1, v1 px
         self.counters = EvaluationCounters()
         self.timing = StageTimer()
 
@@ -279,6 +280,7 @@ class BodyLikelihood:
             raise LikelihoodError(f"observations have {maps[0].n_bins} colour bins, the "
                                   f"reference histograms {self._reference.shape[-1]}")
         self._maps = maps
+        self._extent = None
 
     def set_reference_colours(self, params: np.ndarray) -> None:
         """Take each part's reference colour histogram, per camera, at pose ``params (24,)``.
@@ -379,11 +381,37 @@ class BodyLikelihood:
         """Global likelihood ``G (P,)`` (hppf.md section 5), product over the cameras."""
         return np.exp(self.log_global(particles))
 
+    def body_extent(self) -> dict[str, tuple[float, float, float, float]]:
+        """Pixel bounds ``(u0, v0, u1, v1)`` of the poses the global likelihood weighed.
+
+        Per active camera, the union of the part footprints of every particle asked for
+        :meth:`log_global` (or :meth:`miss_ratios`) since the last observations: where the
+        filter looked in this frame, from which the tracker grows the region it observes
+        in the next. Cameras where no part was in front are left out; empty before any
+        global evaluation.
+        """
+        if self._extent is None:
+            return {}
+        return {cam.name: tuple(float(x) for x in self._extent[:, c])
+                for c, cam in enumerate(self._cams) if np.isfinite(self._extent[:, c]).all()}
+
+    def _grow_extent(self, fp: Footprints) -> None:
+        """Add the bounds of ``fp``'s parts to :meth:`body_extent`."""
+        with np.errstate(invalid="ignore"):
+            lo = np.fmin.reduce(fp.box[:2].reshape(2, fp.box.shape[1], -1), axis=-1)
+            hi = np.fmax.reduce(fp.box[2:].reshape(2, fp.box.shape[1], -1), axis=-1)
+        extent = np.concatenate([lo, hi]).astype(np.float64)    # (4, C), NaN: none in front
+        if self._extent is not None:
+            extent[:2] = np.fmin(self._extent[:2], extent[:2])
+            extent[2:] = np.fmax(self._extent[2:], extent[2:])
+        self._extent = extent
+
     def miss_ratios(self, particles: np.ndarray) -> np.ndarray:
         """``count_miss / count_on`` per active camera and particle, ``(C, P)`` float64."""
         cfg = self.config
         maps = self._require_maps()
         geo = self._geometry_of(self._check_particles(particles))
+        self._grow_extent(geo.fp)
         with self.timing("global"):
             F, A, I = alignment.counts(  # noqa: E741
                 geo.fp, [m.foreground for m in maps], [m.integral for m in maps],

@@ -34,7 +34,13 @@ from hppf_ros.observe.colour import (
 )
 from hppf_ros.observe.edges import SOBEL_NORMALISER, edge_mask, gradient_magnitude, proximity
 from hppf_ros.observe.errors import ObserveError
-from hppf_ros.observe.observation import Observation, Observer, observe_frame_set
+from hppf_ros.observe.observation import (
+    Observation,
+    Observer,
+    Region,
+    observe_frame_set,
+    region_around,
+)
 from hppf_ros.observe.sampling import box_sums, pixel_index, sample, take
 
 __all__ = [
@@ -47,6 +53,7 @@ __all__ = [
     "Observation",
     "ObserveError",
     "Observer",
+    "Region",
     "bhattacharyya_coefficient",
     "bhattacharyya_distance",
     "box_sums",
@@ -57,6 +64,7 @@ __all__ = [
     "observe_frame_set",
     "pixel_index",
     "proximity",
+    "region_around",
     "remove_small_blobs",
     "sample",
     "take",

@@ -258,24 +258,36 @@ class GaussianBackground:
             return terms[0]
         return _logsumexp(np.stack(terms))
 
-    def _set_margin(self, image: np.ndarray, f: int) -> np.ndarray:
-        d = cv2.subtract(image, self._mean255[f], dtype=cv2.CV_32F)
+    def _set_margin(self, image: np.ndarray, f: int,
+                    window: tuple[slice, slice] = (slice(None), slice(None))) -> np.ndarray:
+        """Set ``f``'s margin of ``image``, which is the model's pixels ``window``."""
+        d = cv2.subtract(image, self._mean255[f][window], dtype=cv2.CV_32F)
         cv2.multiply(d, d, dst=d)
-        cv2.multiply(d, self._weight[f], dst=d)
+        cv2.multiply(d, self._weight[f][window], dst=d)
         q = cv2.transform(d, self._ones)
-        return cv2.subtract(self._offset[f], q)
+        return cv2.subtract(self._offset[f][window], q)
 
-    def foreground(self, image: np.ndarray) -> np.ndarray:
-        """Raw foreground mask ``(H, W)`` uint8 0/1 of a uint8 RGB image (before blob removal)."""
+    def foreground(self, image: np.ndarray, region: tuple[int, int, int, int] | None = None
+                   ) -> np.ndarray:
+        """Raw foreground mask ``(H, W)`` uint8 0/1 of a uint8 RGB image (before blob removal).
+
+        ``region (c0, r0, c1, r1)``: only those pixels, ``(r1 - r0, c1 - c0)`` (the same
+        per-pixel numbers as the whole image's mask there).
+        """
+        window = (slice(None), slice(None))
+        if region is not None:
+            c0, r0, c1, r1 = region
+            window = (slice(r0, r1), slice(c0, c1))
+            image = image[window]
         if self.n_sets == 1:
-            d = cv2.subtract(image, self._mean255[0], dtype=cv2.CV_32F)
+            d = cv2.subtract(image, self._mean255[0][window], dtype=cv2.CV_32F)
             cv2.multiply(d, d, dst=d)
-            cv2.multiply(d, self._weight[0], dst=d)
+            cv2.multiply(d, self._weight[0][window], dst=d)
             q = cv2.transform(d, self._ones)
-            return (q > self._offset[0]).view(np.uint8)
+            return (q > self._offset[0][window]).view(np.uint8)
         # The mixture's log-sum-exp lies in [top, top + log F] with top the best set's
         # margin, so only pixels with top in [-log F, 0) need it evaluated exactly.
-        terms = [self._set_margin(image, f) for f in range(self.n_sets)]
+        terms = [self._set_margin(image, f, window) for f in range(self.n_sets)]
         top = terms[0]
         for t in terms[1:]:
             top = cv2.max(top, t)
@@ -337,14 +349,19 @@ class AdaptiveBackground:
         """Whether the warm-up is over (the next masks are real, not empty)."""
         return self.frames_seen >= self.warmup_frames
 
-    def foreground(self, image: np.ndarray) -> np.ndarray:
+    def foreground(self, image: np.ndarray, region: tuple[int, int, int, int] | None = None
+                   ) -> np.ndarray:
         """Update the model with ``image`` and return its mask ``(H, W)`` uint8 0/1.
 
-        Empty during the warm-up (the first ``warmup_frames`` calls).
+        Empty during the warm-up (the first ``warmup_frames`` calls). ``region (c0, r0,
+        c1, r1)``: the mask of those pixels only; the model still learns the whole image.
         """
         was_ready = self.ready
         raw = self._sub.apply(image, learningRate=self.learning_rate)
         self.frames_seen += 1
+        if region is not None:
+            c0, r0, c1, r1 = region
+            raw = raw[r0:r1, c0:c1]
         if not was_ready:
             return np.zeros(raw.shape, np.uint8)
         return (raw > 127).view(np.uint8)

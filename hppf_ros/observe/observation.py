@@ -25,13 +25,22 @@ an ``Observation`` whose maps are C-contiguous ``(H, W)`` arrays ready for
 - ``foreground_integral`` int32 ``(H + 1, W + 1)``: ``cv2.integral`` of the mask, for
   foreground counts in boxes (``sampling.box_sums``), used by the global likelihood;
 - ``edges`` uint8 0/1 and ``edge_map`` float32 proximity ``exp(-d / scale)`` (``edges``),
-  computed on first access (from the grey image kept for it): the edge cue is off by
+  computed on first access (from the image kept for it): the edge cue is off by
   default, and the distance transform behind ``edge_map`` is the costliest map here;
 - ``colour`` int16 bin labels (``colour``), ``colour_bins`` of them;
 - ``foreground_ready`` False while an adaptive background model warms up (its mask is
   then empty; see ``background``).
 
 The cost per camera and frame is in docs/likelihood.md (``test_observe_scene`` prints it).
+
+Regions. While tracking, the body covers a few percent of each image, and the likelihood
+reads the maps only around the particles. ``observe(image, region)`` computes the maps in
+the pixel box ``region = (c0, r0, c1, r1)`` only (:func:`region_around` grows the tracker's
+body extent into one) and gives background outside it: mask and maps 0, colour
+``NO_LABEL``. Inside, every map is the full-frame one wherever the pixel's neighbourhood
+is inside the region (all per-pixel operations; the blur reaches ``4 sigma`` and blob
+removal sees components cut by the region's border), which is what the tracker's margin
+is for. An adaptive background model still learns from the whole image.
 """
 
 from __future__ import annotations
@@ -50,23 +59,48 @@ from hppf_ros.observe.background import (
     log10_risk_for,
     remove_small_blobs,
 )
-from hppf_ros.observe.colour import ColourQuantiser
+from hppf_ros.observe.colour import NO_LABEL, ColourQuantiser
 from hppf_ros.observe.edges import grey, non_edges, proximity
 from hppf_ros.observe.errors import ObserveError
+
+#: A pixel box ``(c0, r0, c1, r1)``: columns ``c0 <= col < c1``, rows ``r0 <= row < r1``.
+Region = tuple[int, int, int, int]
 
 
 @dataclasses.dataclass(frozen=True)
 class EdgeSource:
-    """What the edge maps of one image are made from: its grey image and the settings."""
+    """What the edge maps of one image are made from: the RGB image and the settings.
 
-    grey: np.ndarray
+    The grey image is made with the maps, on first access: the edge cue is off by default.
+    """
+
+    image: np.ndarray
     threshold: float
     distance_scale_px: float
 
     def maps(self) -> tuple[np.ndarray, np.ndarray]:
         """``(edges uint8 0/1, edge_map float32 proximity)``, both ``(H, W)``."""
-        non_edge = non_edges(self.grey, self.threshold)
+        non_edge = non_edges(grey(self.image), self.threshold)
         return (non_edge == 0).view(np.uint8), proximity(non_edge, self.distance_scale_px)
+
+
+def region_around(extent: Sequence[float], growth: float, margin_px: float,
+                  shape: tuple[int, int]) -> Region:
+    """The pixel box around ``extent (u0, v0, u1, v1)`` (pixels), grown and clipped.
+
+    Grown by ``growth`` times its width (height) on the left and right (top and bottom),
+    then by ``margin_px`` pixels on every side, rounded outwards and clipped to the image
+    ``shape (H, W)``.
+    """
+    u0, v0, u1, v1 = (float(x) for x in extent)
+    du = growth * (u1 - u0) + margin_px
+    dv = growth * (v1 - v0) + margin_px
+    height, width = int(shape[0]), int(shape[1])
+    c0 = min(max(int(np.floor(u0 - du)), 0), width)
+    r0 = min(max(int(np.floor(v0 - dv)), 0), height)
+    c1 = min(max(int(np.ceil(u1 + du)) + 1, c0), width)
+    r1 = min(max(int(np.ceil(v1 + dv)) + 1, r0), height)
+    return c0, r0, c1, r1
 
 
 @dataclasses.dataclass
@@ -166,41 +200,72 @@ class Observer:
             )
         return np.ascontiguousarray(image)
 
-    def observe(self, image: np.ndarray) -> Observation:
-        """All maps of one uint8 RGB ``(H, W, 3)`` image."""
+    def observe(self, image: np.ndarray, region: Region | None = None) -> Observation:
+        """All maps of one uint8 RGB ``(H, W, 3)`` image, in ``region`` only if given.
+
+        ``region (c0, r0, c1, r1)`` pixels (see the module docstring; clipped to the
+        image): outside it the maps read as background. None: the whole image.
+        """
         cfg = self.cfg
         image = self._check(image)
+        height, width = image.shape[:2]
+        if region is not None:
+            c0, r0, c1, r1 = (int(x) for x in region)
+            c0, c1 = min(max(c0, 0), width), min(max(c1, 0), width)
+            r0, r1 = min(max(r0, 0), height), min(max(r1, 0), height)
+            if (c0, r0, c1, r1) == (0, 0, width, height):
+                region = None
+            else:
+                region = (c0, r0, max(c1, c0), max(r1, r0))
         ready = self.model.ready
-        raw = self.model.foreground(image)
+        raw = self.model.foreground(image, region)
         mask = remove_small_blobs(raw, cfg.min_blob_px, cfg.keep_largest_blob)
         fg_map = mask.astype(np.float32)
-        if cfg.foreground_blur_sigma_px > 0:
+        if cfg.foreground_blur_sigma_px > 0 and fg_map.size:
             fg_map = cv2.GaussianBlur(
                 fg_map, (0, 0), cfg.foreground_blur_sigma_px, borderType=cv2.BORDER_REPLICATE
             )
+        crop = image if region is None else image[region[1]:region[3], region[0]:region[2]]
+        colour = self.quantiser.labels(crop) if crop.size else np.empty(crop.shape[:2], np.int16)
+        if region is not None:
+            mask = _embed(mask, (height, width), region, 0)
+            fg_map = _embed(fg_map, (height, width), region, 0)
+            colour = _embed(colour, (height, width), region, NO_LABEL)
         integral = cv2.integral(mask, sdepth=cv2.CV_32S)
         return Observation(
             camera=self.camera,
             foreground=mask,
             foreground_map=fg_map,
             foreground_integral=integral,
-            edge_source=EdgeSource(grey(image), cfg.edge_threshold,
-                                   cfg.edge_distance_scale_px),
-            colour=self.quantiser.labels(image),
+            edge_source=EdgeSource(image, cfg.edge_threshold, cfg.edge_distance_scale_px),
+            colour=colour,
             colour_bins=self.quantiser.n_bins,
             foreground_ready=ready,
         )
 
 
+def _embed(values: np.ndarray, shape: tuple[int, int], region: Region,
+           fill: float | int) -> np.ndarray:
+    """A full ``shape`` map of ``fill`` with ``values`` (the region's map) at ``region``."""
+    out = np.full(shape, fill, values.dtype) if fill else np.zeros(shape, values.dtype)
+    c0, r0, c1, r1 = region
+    out[r0:r1, c0:c1] = values
+    return out
+
+
 def observe_frame_set(
-    frame_set: FrameSet, observers: Mapping[str, Observer] | Sequence[Observer]
+    frame_set: FrameSet, observers: Mapping[str, Observer] | Sequence[Observer],
+    regions: Mapping[str, Region] | None = None,
 ) -> list[Observation]:
     """Observations of every view of ``frame_set``, in view order.
 
     ``observers`` is keyed by camera name (a sequence is keyed by ``Observer.camera``);
-    a view without an observer is an error naming the camera.
+    a view without an observer is an error naming the camera. ``regions``: per camera
+    name, the pixel box to observe (``Observer.observe``); a camera without one is
+    observed whole.
     """
     by_name = observers if isinstance(observers, Mapping) else {o.camera: o for o in observers}
+    regions = regions or {}
     out = []
     for view in frame_set.views:
         observer = by_name.get(view.name)
@@ -209,5 +274,5 @@ def observe_frame_set(
                 f"frame set {frame_set.stamp_ns}: no observer for camera {view.name!r} "
                 f"(have {sorted(by_name)})"
             )
-        out.append(observer.observe(view.image))
+        out.append(observer.observe(view.image, regions.get(view.name)))
     return out
