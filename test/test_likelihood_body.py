@@ -22,7 +22,7 @@ from likelihood_scene import SHAPE, render_scene, ring_cameras, true_pose
 
 from hppf_ros.camera import Camera
 from hppf_ros.config import LikelihoodConfig
-from hppf_ros.likelihood import PARTITION_PARTS, BodyLikelihood, LikelihoodError
+from hppf_ros.likelihood import PARTITION_PARTS, BodyLikelihood, LikelihoodError, interior
 from hppf_ros.likelihood.parts import colour_match
 from hppf_ros.model.params import PARAM_INDEX, PARTITION_INDEX, PARTITIONS, UNITS
 from hppf_ros.model.shape import PART_INDEX, PART_NAMES
@@ -207,7 +207,9 @@ def test_counters_count_particles_parts_and_bodies(scene):
     assert (L.counters.partition, L.counters.part, L.counters.body) == (12, 6 * 3 + 2 * 3, 6)
     L.cue_terms(params, "torso")                   # diagnostic: not an evaluation
     assert L.counters.part == 24
-    for stage in ("geometry", "points", "occlusion", "sample", "cues", "global"):
+    # without the edge cue (the default) the compiled interior pass replaces three stages
+    passes = ("interior",) if interior.fits(L.n_interior) else ("occlusion", "sample", "cues")
+    for stage in ("geometry", "points", *passes, "global"):
         assert L.timing.calls[stage] > 0 and L.timing.seconds[stage] > 0
 
 

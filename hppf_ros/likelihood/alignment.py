@@ -53,7 +53,7 @@ import numpy as np
 
 from hppf_ros.likelihood.footprint import Footprints
 from hppf_ros.likelihood.jit import compile_loops, compile_parallel, n_chunks, prange, use_compiled
-from hppf_ros.likelihood.occlusion import covered
+from hppf_ros.likelihood.occlusion import _in_quad, _occluders, covered
 from hppf_ros.model.shape import N_PARTS
 from hppf_ros.observe import box_sums, pixel_index, take
 
@@ -153,16 +153,7 @@ def _particle_area(c: int, p: int, corners: np.ndarray, depth: np.ndarray, box: 
         j1 = (cu2 - cu1) * (cv1 - cv0) - (cv2 - cv1) * (cu1 - cu0)
         j2 = (cu2 - cu1) * (cv2 - cv3) - (cv2 - cv1) * (cu2 - cu3)
         j3 = (cu3 - cu0) * (cv2 - cv3) - (cv3 - cv0) * (cu2 - cu3)
-        dk = depth[c, p, k]
-        n_occ = 0  # the occluder candidates of (c, p, k), as candidate_pairs picks them
-        for j in range(n_k):
-            if (depth[c, p, j] < dk
-                    and box[0, c, p, j] < box[2, c, p, k]
-                    and box[0, c, p, k] < box[2, c, p, j]
-                    and box[1, c, p, j] < box[3, c, p, k]
-                    and box[1, c, p, k] < box[3, c, p, j]):
-                occluders[n_occ] = j
-                n_occ += 1
+        n_occ = _occluders(depth, box, c, p, k, occluders)
         for s in range(n_s):
             w0, w1, w2, w3 = coef[s, 0], coef[s, 1], coef[s, 2], coef[s, 3]
             x = w0 * cu0
@@ -188,15 +179,7 @@ def _particle_area(c: int, p: int, corners: np.ndarray, depth: np.ndarray, box: 
                 continue
             hidden = False
             for q in range(n_occ):
-                j = occluders[q]
-                if (lines[0, 0, c, p, j] * x + lines[0, 1, c, p, j] * y
-                        + lines[0, 2, c, p, j] > 0
-                        and lines[1, 0, c, p, j] * x + lines[1, 1, c, p, j] * y
-                        + lines[1, 2, c, p, j] > 0
-                        and lines[2, 0, c, p, j] * x + lines[2, 1, c, p, j] * y
-                        + lines[2, 2, c, p, j] > 0
-                        and lines[3, 0, c, p, j] * x + lines[3, 1, c, p, j] * y
-                        + lines[3, 2, c, p, j] > 0):
+                if _in_quad(lines, c, p, occluders[q], x, y):
                     hidden = True
                     break
             if hidden:

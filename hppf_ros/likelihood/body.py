@@ -47,7 +47,7 @@ from hppf_ros.camera import Camera
 from hppf_ros.camera.model import project_all
 from hppf_ros.config import LikelihoodConfig, ModelConfig
 from hppf_ros.errors import HppfError
-from hppf_ros.likelihood import alignment
+from hppf_ros.likelihood import alignment, interior
 from hppf_ros.likelihood.footprint import Footprints, footprints
 from hppf_ros.likelihood.occlusion import covered_points_last
 from hppf_ros.likelihood.parts import (
@@ -485,6 +485,8 @@ class BodyLikelihood:
         ni = self.n_interior
         with self.timing("points"):
             pts = self._points(geo, ids)
+        if not cfg.edges and interior.fits(ni):
+            return self._interior_terms(geo, ids, pts, maps)
         with self.timing("occlusion"):
             visible = _covered_last(geo.fp, ids, pts.uv)
         with self.timing("sample"):
@@ -514,6 +516,32 @@ class BodyLikelihood:
                                      maps[0].n_bins).astype(self.dtype)
                 r_c = r_s * reference_ok[:, None, ids]
                 terms["colour"] = (r_c, r_c * (1 - match))
+        return terms
+
+    def _interior_terms(self, geo: _Geometry, ids: np.ndarray, pts: _Points,
+                        maps: list[_Maps]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """:meth:`_terms` without the edge cue, in one compiled pass (same numbers).
+
+        :func:`hppf_ros.likelihood.interior.interior_terms` does the occlusion test, the
+        look-ups and the silhouette and colour sums that the NumPy path does in a dozen
+        array passes.
+        """
+        cfg = self.config
+        reference = reference_ok = None
+        if cfg.colour:
+            reference, reference_ok = self._references()
+            reference = reference[:, ids]
+        with self.timing("interior"):
+            r_s, miss_s, match = interior.interior_terms(
+                geo.fp, ids, pts.uv, pts.valid, self.n_interior,
+                [m.foreground_map for m in maps], [m.colour for m in maps], reference,
+                maps[0].n_bins)
+        terms = {}
+        if cfg.silhouette:
+            terms["silhouette"] = (r_s, miss_s)
+        if cfg.colour:
+            r_c = r_s * reference_ok[:, None, ids]
+            terms["colour"] = (r_c, r_c * (1 - match.astype(self.dtype)))
         return terms
 
     def _penalties(self, particles: np.ndarray, ids: np.ndarray) -> np.ndarray:

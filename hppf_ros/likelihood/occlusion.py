@@ -43,7 +43,14 @@ from __future__ import annotations
 import numpy as np
 
 from hppf_ros.likelihood.footprint import Footprints
-from hppf_ros.likelihood.jit import HAVE_NUMBA, compile_parallel, n_chunks, prange, use_compiled
+from hppf_ros.likelihood.jit import (
+    HAVE_NUMBA,
+    compile_loops,
+    compile_parallel,
+    n_chunks,
+    prange,
+    use_compiled,
+)
 
 __all__ = ["HAVE_NUMBA", "candidate_pairs", "covered", "covered_points_last"]
 
@@ -65,6 +72,38 @@ def candidate_pairs(fp: Footprints, parts: np.ndarray) -> tuple[np.ndarray, ...]
     return np.nonzero(mask)
 
 
+def _occluders(depth: np.ndarray, box: np.ndarray, c: int, p: int, i: int,
+               out: np.ndarray) -> int:
+    """Parts that may hide part ``i`` of particle ``p`` in camera ``c``, into ``out``; count.
+
+    Nearer (part centre depth) and with overlapping bounds: the test of
+    :func:`candidate_pairs`, shared by the compiled loops.
+    """
+    n_occ = 0
+    di = depth[c, p, i]
+    for j in range(depth.shape[2]):
+        if (depth[c, p, j] < di
+                and box[0, c, p, j] < box[2, c, p, i]
+                and box[0, c, p, i] < box[2, c, p, j]
+                and box[1, c, p, j] < box[3, c, p, i]
+                and box[1, c, p, i] < box[3, c, p, j]):
+            out[n_occ] = j
+            n_occ += 1
+    return n_occ
+
+
+def _in_quad(lines: np.ndarray, c: int, p: int, j: int, x: float, y: float) -> bool:
+    """Whether point ``(x, y)`` is inside part ``j``'s footprint (all four half-planes)."""
+    return (lines[0, 0, c, p, j] * x + lines[0, 1, c, p, j] * y + lines[0, 2, c, p, j] > 0
+            and lines[1, 0, c, p, j] * x + lines[1, 1, c, p, j] * y + lines[1, 2, c, p, j] > 0
+            and lines[2, 0, c, p, j] * x + lines[2, 1, c, p, j] * y + lines[2, 2, c, p, j] > 0
+            and lines[3, 0, c, p, j] * x + lines[3, 1, c, p, j] * y + lines[3, 2, c, p, j] > 0)
+
+
+_occluders = compile_loops(_occluders) or _occluders  # called by the compiled loops
+_in_quad = compile_loops(_in_quad) or _in_quad
+
+
 def _covered_loops(depth: np.ndarray, box: np.ndarray, lines: np.ndarray, parts: np.ndarray,
                    u: np.ndarray, v: np.ndarray, out: np.ndarray, chunks: int) -> None:
     """The compiled form of :func:`covered`: ``u, v, out (C, P, K, N)`` (any strides).
@@ -78,19 +117,13 @@ def _covered_loops(depth: np.ndarray, box: np.ndarray, lines: np.ndarray, parts:
     n_k, n_pts = parts.shape[0], u.shape[3]
     rows = n_cam * n_part
     for chunk in prange(chunks):
+        occluders = np.empty(depth.shape[2], np.intp)
         for cp in range(chunk * rows // chunks, (chunk + 1) * rows // chunks):
             c = cp // n_part
             p = cp % n_part
             for k in range(n_k):
-                i = parts[k]
-                di = depth[c, p, i]
-                for j in range(depth.shape[2]):
-                    if not (depth[c, p, j] < di
-                            and box[0, c, p, j] < box[2, c, p, i]
-                            and box[0, c, p, i] < box[2, c, p, j]
-                            and box[1, c, p, j] < box[3, c, p, i]
-                            and box[1, c, p, i] < box[3, c, p, j]):
-                        continue
+                for q in range(_occluders(depth, box, c, p, parts[k], occluders)):
+                    j = occluders[q]
                     a0, a1, a2 = lines[0, 0, c, p, j], lines[0, 1, c, p, j], lines[0, 2, c, p, j]
                     b0, b1, b2 = lines[1, 0, c, p, j], lines[1, 1, c, p, j], lines[1, 2, c, p, j]
                     e0, e1, e2 = lines[2, 0, c, p, j], lines[2, 1, c, p, j], lines[2, 2, c, p, j]

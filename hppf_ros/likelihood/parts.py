@@ -115,14 +115,17 @@ PAIRWISE_BLOCK = 128
 
 
 def _pairwise_sum(values: np.ndarray, n: int) -> float:
-    """NumPy's float64 sum of ``values[:n]`` (``n <= 128``), operation for operation.
+    """NumPy's sum of ``values[:n]`` (``n <= 128``), operation for operation, in their dtype.
 
     ``np.add.reduce`` over a contiguous axis sums blocks of up to 128 values 8-way
-    unrolled; replicating it keeps the compiled colour match bit-identical.
+    unrolled, in the values' dtype (float32 or float64); replicating it keeps the compiled
+    colour match and silhouette terms bit-identical.
     """
     if n < 8:
-        res = 0.0
-        for i in range(n):
+        if n == 0:
+            return 0.0
+        res = values[0]  # 0 + values[0], in the values' dtype like NumPy's accumulator
+        for i in range(1, n):
             res += values[i]
         return res
     r0, r1, r2, r3 = values[0], values[1], values[2], values[3]
@@ -145,19 +148,21 @@ def _pairwise_sum(values: np.ndarray, n: int) -> float:
     return res
 
 
-def _colour_row(labels: np.ndarray, counted: np.ndarray, ref_flat: np.ndarray,
-                ref_rows: np.ndarray, n_bins: int, out: np.ndarray, r: int,
-                terms: np.ndarray, bins: np.ndarray) -> None:
-    """Row ``r`` of :func:`_colour_loops` into ``out[r]``; ``terms``, ``bins`` are scratch."""
-    n_pts = labels.shape[1]
+def _colour_of(labels: np.ndarray, counted: np.ndarray, ref_flat: np.ndarray, base: int,
+               n_bins: int, terms: np.ndarray, bins: np.ndarray) -> float:
+    """``1 - d_B`` of one row of labels ``(N,)`` against ``ref_flat[base:base + n_bins]``.
+
+    ``terms``, ``bins`` are scratch of ``N`` entries. Shared by :func:`_colour_loops` and the
+    fused interior loop (:mod:`hppf_ros.likelihood.interior`).
+    """
+    n_pts = labels.shape[0]
     n = 0
     for i in range(n_pts):
-        b = labels[r, i]
-        ok = counted[r, i] and b >= 0 and b < n_bins
+        b = labels[i]
+        ok = counted[i] and b >= 0 and b < n_bins
         bins[i] = b if ok else -1
         if ok:
             n += 1
-    base = ref_rows[r] * n_bins
     for i in range(n_pts):
         b = bins[i]
         if b < 0:
@@ -169,7 +174,7 @@ def _colour_row(labels: np.ndarray, counted: np.ndarray, ref_flat: np.ndarray,
                 n_b += 1
         terms[i] = np.sqrt(ref_flat[base + b] / (n * n_b))
     bc = _pairwise_sum(terms, n_pts)
-    out[r] = 1 - np.sqrt(min(max(1 - bc, 0.0), 1.0))
+    return 1 - np.sqrt(min(max(1 - bc, 0.0), 1.0))
 
 
 def _colour_loops(labels: np.ndarray, counted: np.ndarray, ref_flat: np.ndarray,
@@ -183,11 +188,12 @@ def _colour_loops(labels: np.ndarray, counted: np.ndarray, ref_flat: np.ndarray,
         terms = np.zeros(n_pts)
         bins = np.empty(n_pts, np.int64)
         for r in range(chunk * n_rows // chunks, (chunk + 1) * n_rows // chunks):
-            _colour_row(labels, counted, ref_flat, ref_rows, n_bins, out, r, terms, bins)
+            out[r] = _colour_of(labels[r], counted[r], ref_flat, ref_rows[r] * n_bins, n_bins,
+                                terms, bins)
 
 
 _pairwise_sum = compile_loops(_pairwise_sum) or _pairwise_sum  # called by the loops below
-_colour_row = compile_loops(_colour_row) or _colour_row
+_colour_of = compile_loops(_colour_of) or _colour_of
 _colour_kernel = compile_parallel(_colour_loops)
 
 
