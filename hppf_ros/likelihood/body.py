@@ -444,15 +444,21 @@ class BodyLikelihood:
         self._geometry = _Geometry(np.array(particles, copy=True), pose, fp)
         return self._geometry
 
-    def _points(self, geo: _Geometry, ids: np.ndarray) -> _Points:
-        """World and image measurement points of parts ``ids`` in every camera."""
+    def _points(self, geo: _Geometry, ids: np.ndarray, ring: bool = True) -> _Points:
+        """World and image measurement points of parts ``ids`` in every camera.
+
+        ``ring`` False: the interior points only (``uv``, ``valid`` of ``n_interior``
+        points, no ring), all that the silhouette and colour cues read.
+        """
         rot = geo.pose.rotations[:, ids]                    # (P, K, 3, 3)
         org = geo.pose.origins[:, ids]                      # (P, K, 3)
         local = self._local[ids]                            # (K, 3, N)
+        if not ring:
+            local = local[..., : self.n_interior]
         normals = self._normals[ids]                        # (K, 3, No)
         # R @ x per component: 3 multiply-adds on (P, K, N) arrays (no small-matrix BLAS)
         world = np.empty(rot.shape[:2] + local.shape[2:] + (3,), self.dtype)   # (P, K, N, 3)
-        ring = []
+        rings = []
         for i in range(3):
             r0, r1, r2 = (rot[:, :, i, j, None] for j in range(3))
             comp = r0 * local[:, 0]
@@ -460,17 +466,19 @@ class BodyLikelihood:
             comp += r2 * local[:, 2]
             comp += org[:, :, i, None]
             world[..., i] = comp
-            ring.append(comp[..., self.n_interior:])
+            if not ring:
+                continue
+            rings.append(comp[..., self.n_interior:])
             nrm = r0 * normals[:, 0]
             nrm += r1 * normals[:, 1]
             nrm += r2 * normals[:, 2]
-            ring.append(nrm)
+            rings.append(nrm)
         uv, valid = project_all(self._cams, world)
         return _Points(
             uv=uv,
             valid=valid,
-            ring=tuple(ring[0::2]),
-            ring_normals=tuple(ring[1::2]),
+            ring=tuple(rings[0::2]),
+            ring_normals=tuple(rings[1::2]),
         )
 
     def _terms(self, particles: np.ndarray, ids: np.ndarray
@@ -483,9 +491,10 @@ class BodyLikelihood:
                                   "call set_reference_colours(initial_pose) first")
         geo = self._geometry_of(particles)
         ni = self.n_interior
+        fused = not cfg.edges and interior.fits(ni)
         with self.timing("points"):
-            pts = self._points(geo, ids)
-        if not cfg.edges and interior.fits(ni):
+            pts = self._points(geo, ids, ring=not fused)
+        if fused:
             return self._interior_terms(geo, ids, pts, maps)
         with self.timing("occlusion"):
             visible = _covered_last(geo.fp, ids, pts.uv)
