@@ -197,3 +197,26 @@ def test_every_quad_runs_counter_clockwise_so_its_half_planes_hold_its_centre():
     mu, mv = cu.mean(0), cv.mean(0)
     forms = fp.lines[:, 0] * mu + fp.lines[:, 1] * mv + fp.lines[:, 2]
     assert np.all(forms > 0)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("n_particles", [17, 200])     # serial build, threaded build
+def test_compiled_footprints_are_the_numpy_ones_bit_for_bit(dtype, n_particles):
+    from hppf_ros.likelihood.jit import HAVE_NUMBA
+
+    if not HAVE_NUMBA:
+        pytest.skip("numba is not installed: only the NumPy path exists here")
+    rng = np.random.default_rng(n_particles)
+    params = true_pose()[None] + rng.normal(0, 0.3, (n_particles, 24)) * (np.arange(24) >= 3)
+    params[1, 3:] = np.nan                  # a broken particle: NaN everywhere
+    params[2, :2] += 4.0                    # partly behind some cameras (ring of 4.5 m)
+    pose = forward_kinematics(params.astype(dtype), SHAPE)
+    cams = ring_cameras()
+    fast = footprints(pose, SHAPE, cams, use_numba=True)
+    slow = footprints(pose, SHAPE, cams, use_numba=False)
+    for name in ("depth", "corners", "lines", "box", "in_front"):
+        a, b = getattr(fast, name), getattr(slow, name)
+        assert a.dtype == b.dtype and a.shape == b.shape, name
+        np.testing.assert_array_equal(a, b, err_msg=name)
+    assert not slow.in_front[:, 2].all() and slow.in_front[:, 0].all()
+    assert np.isnan(slow.corners[:, :, :, 1]).all()
