@@ -51,7 +51,14 @@ def make_synthetic_bag(root: Path, seconds: float = 0.3, cameras: int = 2,
 
 
 class Process:
-    """A child process with its output in a file (readable while it runs)."""
+    """A child process with its output in a file (readable while it runs).
+
+    Every process started is remembered until it is stopped, so that a test whose assertion
+    fails before its ``stop()`` (a player that timed out, say) does not leave it running for
+    the rest of the session: ``conftest.py`` stops what a test module left (``leftovers``).
+    """
+
+    started: list[Process] = []
 
     def __init__(self, cmd: list[str], log: Path, env: dict[str, str] | None = None,
                  cwd: Path | None = None) -> None:
@@ -59,6 +66,17 @@ class Process:
         self._file = open(log, "w")  # noqa: SIM115 - closed in stop()
         self.proc = subprocess.Popen(cmd, stdout=self._file, stderr=subprocess.STDOUT,
                                      env=env, cwd=cwd)
+        Process.started.append(self)
+
+    @classmethod
+    def stop_leftovers(cls) -> list[str]:
+        """Stop every process not stopped yet; the commands that were still running."""
+        left = [p for p in cls.started if not p._file.closed]
+        cls.started = []
+        running = [" ".join(p.proc.args[:2]) for p in left if p.proc.poll() is None]
+        for p in left:
+            p.stop(timeout=5.0)
+        return running
 
     def output(self) -> str:
         if not self._file.closed:
