@@ -51,6 +51,15 @@ hppf_tracker:
       diffusion_head_rad: 0.03
       diffusion_arm_rad: 0.1
       diffusion_leg_rad: 0.1
+      velocity_probability: 0.5
+      velocity_frames: 2
+      velocity_partitions:
+      - torso
+      - left_arm
+      - right_arm
+      - head
+      - left_leg
+      - right_leg
     filter:
       survival: 0.8
       velocity_gain: 1.0

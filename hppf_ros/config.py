@@ -42,7 +42,7 @@ from typing import Any, TypeVar
 
 from hppf_ros import limits
 from hppf_ros.errors import HppfError
-from hppf_ros.model.params import PARAM_NAMES
+from hppf_ros.model.params import PARAM_NAMES, PARTITIONS
 from hppf_ros.model.shape import PART_NAMES
 from hppf_ros.node_params import NODE_ONLY_PATTERNS, NODE_PARAMETERS
 
@@ -267,7 +267,10 @@ class MotionConfig:
     prediction uses the difference form (7) with ``difference_probability``, else the NBFV
     form (6); a limb partition uses its two segment BFVs instead of the limb BFV with
     ``segment_probability``. ``heating`` H scales the cluster spread. Diffusion standard
-    deviations per 20 fps frame, by parameter kind (m or rad).
+    deviations per 20 fps frame, by parameter kind (m or rad). A diffused particle of a
+    partition in ``velocity_partitions`` also moves its angles by the estimates' mean
+    change over the last ``velocity_frames`` frames with ``velocity_probability`` (fast
+    turns and punches outrun the diffusion; ``hppf_ros.motion.switching``).
     """
 
     clusters: int = _leaf(
@@ -301,6 +304,16 @@ class MotionConfig:
         0.1, "Diffusion standard deviation of the arm angles per frame [rad].", **_SIGMA)
     diffusion_leg_rad: float = _leaf(
         0.1, "Diffusion standard deviation of the leg angles per frame [rad].", **_SIGMA)
+    velocity_probability: float = _leaf(
+        0.5, "Probability per diffused particle of also moving its angles by the recent "
+        "angular velocity of the estimates.", **_PROBABILITY)
+    velocity_frames: int = _leaf(
+        2, "Estimates the angular velocity is averaged over; the tracker keeps 32.",
+        low=1, high=31)
+    velocity_partitions: list[str] = _leaf(
+        list(PARTITIONS),
+        "Partitions whose diffused particles may move by the angular velocity.",
+        choices=PARTITIONS, distinct=True)
 
 
 @dataclasses.dataclass

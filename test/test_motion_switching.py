@@ -22,7 +22,13 @@ import pytest
 from hppf_ros.config import MotionConfig
 from hppf_ros.data.clips import load_clip
 from hppf_ros.model.fit import fit_sequence
-from hppf_ros.model.params import BFV_INDEX, JOINT_ANGLE_INDEX, N_PARAMS, PARTITION_INDEX
+from hppf_ros.model.params import (
+    BFV_INDEX,
+    JOINT_ANGLE_INDEX,
+    N_PARAMS,
+    PARAM_INDEX,
+    PARTITION_INDEX,
+)
 from hppf_ros.motion import ActionPrimitiveModel, APMError, MotionModel, diffusion_sigma
 
 D = 3
@@ -171,3 +177,56 @@ def test_bad_arguments_are_named(apm, particles):
         mm.propagate(particles, np.array([30]), None, np.random.default_rng(0))
     with pytest.raises(ValueError, match="particles"):
         mm.propagate(particles[:, :20], "torso", None, np.random.default_rng(0))
+
+
+def _turning_history(rate_rad: float, frames: int = 4) -> np.ndarray:
+    """Estimates turning at ``rate_rad`` per frame, the right elbow bending at twice that."""
+    h = np.zeros((frames, N_PARAMS))
+    h[:, PARAM_INDEX["body_yaw"]] = rate_rad * np.arange(frames)
+    h[:, PARAM_INDEX["right_elbow_flexion"]] = 2 * rate_rad * np.arange(frames)
+    h[:, PARAM_INDEX["root_x"]] = 0.05 * np.arange(frames)          # walking along x
+    return h
+
+
+def test_angular_velocity_moves_the_chosen_particles_by_the_estimates_turn_rate():
+    # no diffusion: every change is the velocity move; 0.2 rad per frame (a 180-deg turn
+    # in ~0.8 s at 20 fps), averaged over the last 2 frames
+    still = dict(diffusion_position_m=0.0, diffusion_yaw_rad=0.0, diffusion_spine_rad=0.0,
+                 diffusion_arm_rad=0.0, velocity_frames=2)
+    mm = MotionModel(None, _cfg(velocity_probability=0.3, **still))
+    p = np.zeros((4000, N_PARAMS))
+    out = mm.propagate(p, "torso", _turning_history(0.2), np.random.default_rng(1))
+    yaw = out[:, PARAM_INDEX["body_yaw"]]
+    moved = np.isclose(yaw, 0.2)
+    assert np.all(moved | (yaw == 0.0))
+    assert 0.27 < moved.mean() < 0.33                    # binomial(4000, 0.3): +-0.022 at 3 sd
+    np.testing.assert_array_equal(out[:, PARAM_INDEX["root_x"]], 0.0)    # the filters' drift
+    # an arm partition: its elbow at its own rate, the yaw untouched
+    arm = mm.propagate(p, "right_arm", _turning_history(0.2), np.random.default_rng(1))
+    elbow = arm[:, PARAM_INDEX["right_elbow_flexion"]]
+    assert np.all(np.isclose(elbow, 0.4) | (elbow == 0.0)) and np.isclose(elbow, 0.4).any()
+    np.testing.assert_array_equal(arm[:, PARAM_INDEX["body_yaw"]], 0.0)
+    # a per-particle history gives the same moves
+    per = np.broadcast_to(_turning_history(0.2), (len(p), 4, N_PARAMS))
+    np.testing.assert_array_equal(
+        mm.propagate(p, "torso", per, np.random.default_rng(1)), out)
+
+
+def test_angular_velocity_off_outside_its_partitions_and_for_column_nudges(particles):
+    h = _turning_history(0.2)
+    on = MotionModel(None, _cfg(velocity_probability=1.0, velocity_partitions=["torso"]))
+    off = MotionModel(None, _cfg(velocity_probability=0.0))
+    for part in ("left_leg", np.array([0, 1, 3])):
+        np.testing.assert_array_equal(
+            on.propagate(particles, part, h, np.random.default_rng(3)),
+            off.propagate(particles, part, h, np.random.default_rng(3)))
+    # one estimate only: no velocity yet, plain diffusion
+    np.testing.assert_array_equal(
+        on.propagate(particles, "torso", h[-1:], np.random.default_rng(3)),
+        off.propagate(particles, "torso", h[-1:], np.random.default_rng(3)))
+    moved = on.propagate(particles, "torso", h, np.random.default_rng(3))
+    shift = moved[:, PARAM_INDEX["body_yaw"]] - off.propagate(
+        particles, "torso", h, np.random.default_rng(3))[:, PARAM_INDEX["body_yaw"]]
+    np.testing.assert_allclose(shift, 0.2)
+    with pytest.raises(ValueError, match="velocity_probability"):
+        MotionModel(None, _cfg(velocity_probability=-0.1))

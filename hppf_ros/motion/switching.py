@@ -46,6 +46,18 @@ a subject's own offsets), (7) keeps the particle's pose and adds the cluster's t
 
 Without a model, or while the tracker has fewer than ``D - 1`` previous estimates (the
 first frames), every update is plain diffusion.
+
+Angular velocity (``velocity_probability``): a diffused particle of a partition in
+``velocity_partitions`` also moves its angles by the tracker's recent angular velocity
+(the mean change over the last ``velocity_frames`` estimates), with that probability.
+Diffusion alone lets the cloud follow a joint only as fast as its sigma (0.05 rad per frame
+for the heading): a 180-degree turn in 1 s (up to 0.24 rad per frame) or a punch (a
+shoulder or elbow at 0.3-0.4 rad per frame) leaves it behind, and the APM has seen no
+turns and, held out, no punches. It is a per-particle mixture, not a drift of every
+particle: the particles that keep still (and the AP predictions) remain, so a wrong
+velocity estimate cannot carry the whole cloud away (a drift of every particle's heading
+ran away into a turn, docs/filters.md). The root position is left out: the filters already
+move it by its velocity (``filter.velocity_gain``). Measured: docs/accuracy.md.
 """
 
 from __future__ import annotations
@@ -75,6 +87,9 @@ _LIMB_SEGMENTS: dict[str, tuple[str, str]] = {
     "right_leg": ("right_thigh", "right_shin"),
 }
 ALL = "all"
+#: Columns the angular-velocity move may shift: the angles (the root position has the
+#: filters' own velocity drift).
+_ANGLE = np.array([p.unit == "rad" for p in PARAMS])
 
 
 def diffusion_sigma(config: MotionConfig) -> np.ndarray:
@@ -143,12 +158,14 @@ class MotionModel:
                 raise APMError(f"motion.length={self.config.length} but the action primitive "
                                f"model has D={apm.length}; train one with "
                                f"`hppf train-apm -D {self.config.length}`")
-        for key in ("switching_probability", "difference_probability", "segment_probability"):
+        for key in ("switching_probability", "difference_probability", "segment_probability",
+                    "velocity_probability"):
             value = getattr(self.config, key)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"motion.{key}: expected a probability in [0, 1], got {value}")
         self.apm = apm
         self.sigma = diffusion_sigma(self.config)
+        self._velocity_parts = frozenset(self.config.velocity_partitions)
 
     @classmethod
     def from_config(cls, config: MotionConfig) -> MotionModel:
@@ -164,6 +181,18 @@ class MotionModel:
             return False
         return np.shape(history)[-2] >= self.apm.length - 1 if np.ndim(history) >= 2 else False
 
+    def angular_velocity(self, history: np.ndarray | None) -> np.ndarray | None:
+        """Mean per-frame change of the angles over the last ``velocity_frames`` estimates.
+
+        ``(24,)`` rad per frame for an ``(H, 24)`` history, ``(P, 24)`` for a per-particle
+        ``(P, H, 24)`` one; 0 in the position columns; None with fewer than two estimates.
+        """
+        if history is None or np.ndim(history) not in (2, 3) or np.shape(history)[-2] < 2:
+            return None
+        h = np.asarray(history, dtype=float)
+        k = min(int(self.config.velocity_frames), h.shape[-2] - 1)
+        return np.where(_ANGLE, (h[..., -1, :] - h[..., -1 - k, :]) / k, 0.0)
+
     def propagate(self, particles: np.ndarray, part: str | np.ndarray,
                   history: np.ndarray | None, rng: np.random.Generator,
                   diffusion_scale: float = 1.0) -> np.ndarray:
@@ -173,8 +202,10 @@ class MotionModel:
         previous frames ``(H, 24)``, oldest first (the last ``D - 1`` are used), or None.
         ``diffusion_scale`` multiplies ``B``. Other columns are returned unchanged; the
         dtype (float32 or float64) is kept. Draws, in order: ``rng.random(P)`` (switch),
-        ``rng.standard_normal((P, n_cols))`` (diffusion), ``rng.random(P)`` (which BFV
-        set, when there are alternatives), then the APM draws per BFV.
+        ``rng.standard_normal((P, n_cols))`` (diffusion), ``rng.random(P)`` (angular
+        velocity, only for a named partition of ``velocity_partitions`` with
+        ``velocity_probability > 0`` and two estimates), ``rng.random(P)`` (which BFV set,
+        when there are alternatives), then the APM draws per BFV.
         """
         parts = check_params(particles, "particles")
         if parts.ndim != 2:
@@ -187,6 +218,11 @@ class MotionModel:
             use_ap[:] = False
         noise = rng.standard_normal((n, len(cols)))
         step = diffusion_scale * self.sigma[cols] * noise
+        velocity = self.angular_velocity(history) if isinstance(part, str) \
+            and part in self._velocity_parts and self.config.velocity_probability > 0 else None
+        if velocity is not None:
+            moving = ~use_ap & (rng.random(n) < self.config.velocity_probability)
+            step[moving] += np.broadcast_to(velocity, (n, N_PARAMS))[moving][:, cols]
         diffuse = ~use_ap[:, None] | ~np.isin(cols, ap_cols)[None, :]
         out[:, cols] = parts[:, cols] + np.where(diffuse, step, 0.0).astype(parts.dtype)
         if len(options) > 1:
