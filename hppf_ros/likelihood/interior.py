@@ -63,6 +63,7 @@ def _interior_loops(c: int, uv: np.ndarray, valid: np.ndarray, depth: np.ndarray
         counted = np.empty(n_int, np.bool_)
         terms = np.zeros(n_int)
         bins = np.empty(n_int, np.int64)
+        per_bin = np.zeros(n_bins, np.int64)
         for row in range(chunk * rows // chunks, (chunk + 1) * rows // chunks):
             p = row // n_k
             k = row % n_k
@@ -92,7 +93,7 @@ def _interior_loops(c: int, uv: np.ndarray, valid: np.ndarray, depth: np.ndarray
             miss_out[p, k] = fg_map.dtype.type(_pairwise_sum(miss, n_int)) / count
             if with_colour:
                 match_out[p, k] = _colour_of(labels, counted, ref_flat, k * n_bins, n_bins,
-                                             terms, bins)
+                                             terms, bins, per_bin)
 
 
 _interior_kernel = compile_parallel(_interior_loops)

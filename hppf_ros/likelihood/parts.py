@@ -149,11 +149,12 @@ def _pairwise_sum(values: np.ndarray, n: int) -> float:
 
 
 def _colour_of(labels: np.ndarray, counted: np.ndarray, ref_flat: np.ndarray, base: int,
-               n_bins: int, terms: np.ndarray, bins: np.ndarray) -> float:
+               n_bins: int, terms: np.ndarray, bins: np.ndarray, per_bin: np.ndarray) -> float:
     """``1 - d_B`` of one row of labels ``(N,)`` against ``ref_flat[base:base + n_bins]``.
 
-    ``terms``, ``bins`` are scratch of ``N`` entries. Shared by :func:`_colour_loops` and the
-    fused interior loop (:mod:`hppf_ros.likelihood.interior`).
+    ``terms``, ``bins`` are scratch of ``N`` entries, ``per_bin`` of ``n_bins`` zeros (left
+    zero). Shared by :func:`_colour_loops` and the fused interior loop
+    (:mod:`hppf_ros.likelihood.interior`).
     """
     n_pts = labels.shape[0]
     n = 0
@@ -163,16 +164,16 @@ def _colour_of(labels: np.ndarray, counted: np.ndarray, ref_flat: np.ndarray, ba
         bins[i] = b if ok else -1
         if ok:
             n += 1
+            per_bin[b] += 1
     for i in range(n_pts):
         b = bins[i]
         if b < 0:
             terms[i] = 0.0
             continue
-        n_b = 0
-        for q in range(n_pts):
-            if bins[q] == b:
-                n_b += 1
-        terms[i] = np.sqrt(ref_flat[base + b] / (n * n_b))
+        terms[i] = np.sqrt(ref_flat[base + b] / (n * per_bin[b]))
+    for i in range(n_pts):
+        if bins[i] >= 0:
+            per_bin[bins[i]] = 0
     bc = _pairwise_sum(terms, n_pts)
     return 1 - np.sqrt(min(max(1 - bc, 0.0), 1.0))
 
@@ -187,9 +188,10 @@ def _colour_loops(labels: np.ndarray, counted: np.ndarray, ref_flat: np.ndarray,
     for chunk in prange(chunks):
         terms = np.zeros(n_pts)
         bins = np.empty(n_pts, np.int64)
+        per_bin = np.zeros(n_bins, np.int64)
         for r in range(chunk * n_rows // chunks, (chunk + 1) * n_rows // chunks):
             out[r] = _colour_of(labels[r], counted[r], ref_flat, ref_rows[r] * n_bins, n_bins,
-                                terms, bins)
+                                terms, bins, per_bin)
 
 
 _pairwise_sum = compile_loops(_pairwise_sum) or _pairwise_sum  # called by the loops below
@@ -213,7 +215,7 @@ def colour_match(labels: np.ndarray, counted: np.ndarray, reference: np.ndarray,
     ``n_b`` per point is one ``bincount`` over row-offset labels read back at the points.
 
     ``use_numba`` (None: when installed) runs the same arithmetic as one compiled loop
-    over rows (``n_b`` by counting within the row, NumPy's pairwise sum replicated, rows
+    over rows (``n_b`` from a per-row bin count, NumPy's pairwise sum replicated, rows
     of up to ``PAIRWISE_BLOCK`` points): bit-identical, 4-5x faster; threaded over rows
     when the second leading axis (particles, in the likelihood's ``(C, P, K)``) is long
     enough (:func:`hppf_ros.likelihood.jit.n_chunks`).
