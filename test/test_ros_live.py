@@ -26,6 +26,7 @@ from geometry_msgs.msg import PoseArray
 from ros_testing import Probe, Process, diagnostic_values, make_synthetic_bag, node_command
 from ros_testing import stamp_ns as msg_stamp_ns
 
+from hppf_ros.bench.node import thread_cpu_s
 from hppf_ros.data.messages import pose_array_to_joints
 from hppf_ros.ros.fake_rig import frame_index, stamps_ns
 
@@ -64,6 +65,7 @@ def test_free_running_rig_is_tracked_by_a_node_given_only_its_cameras(bag, tmp_p
         probe.wait_for(lambda m: m["/diagnostics"] and int(diagnostic_values(
             m["/diagnostics"][-1]).get("sync.complete_sets", "0")) >= ANSWERS, 5)
         values = diagnostic_values(probe.got("/diagnostics")[-1])
+        threads = thread_cpu_s(node.proc.pid)
     finally:
         node_code = node.stop()
         rig_code = rig.stop()
@@ -87,6 +89,10 @@ def test_free_running_rig_is_tracked_by_a_node_given_only_its_cameras(bag, tmp_p
     print("per answer [mm]:", [round(e) for e in errors_mm])
     assert values["cameras.missing"] == "" and int(values["sync.complete_sets"]) >= ANSWERS
     assert "initialised from ground truth" in log
+    # the worker's own time per step is reported beside the latency it is part of
+    assert 0.0 < float(values["step_ms.p50"]) <= float(values["latency_ms.max"])
+    # the executor and the worker carry kernel thread names, and both have worked
+    assert threads["hppf_worker"] > 0.0 and threads["hppf_executor"] > 0.0, threads
     # Tracked, not just answered: the node takes the newest set and drops the rest, so it
     # steps over several 50 ms frames at a time (measured: median 91 mm, 14 of 55 sets).
     assert float(np.median(errors_mm)) < 150.0, errors_mm

@@ -28,6 +28,8 @@ for ``live_s``): frame sets processed per second, the node's ``first_estimate_s`
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import tempfile
 import time
@@ -43,6 +45,9 @@ LIVE_START_S = 6.0
 UNPACED_RATE = 1000.0
 #: The player's ``/clock`` rate in live runs [Hz]: the latency's resolution is its period.
 CLOCK_HZ = 200.0
+#: The live replay's sequence: issue 14's case, a 16 s walk (``hppf bench accuracy``'s
+#: ``walking-long``, 333 frame sets at 20 per second) played once at rate 1.
+LIVE_SEQUENCE = "walking-long"
 
 
 def _peak_rss_mb(pid: int) -> float | None:
@@ -54,6 +59,34 @@ def _peak_rss_mb(pid: int) -> float | None:
     except OSError:
         return None
     return None
+
+
+def thread_cpu_s(pid: int) -> dict[str, float]:
+    """CPU seconds (user + system) of a running process's threads, summed by kernel name.
+
+    The node names its executor and worker threads (``hppf_executor``, ``hppf_worker``);
+    Fast DDS names its own (``dds.*``); the rest carry the program's name. Empty once the
+    process is gone.
+    """
+    tick = os.sysconf("SC_CLK_TCK")
+    out: dict[str, float] = {}
+    try:
+        tasks = list(Path(f"/proc/{pid}/task").iterdir())
+    except OSError:
+        return out
+    for task in tasks:
+        try:
+            name = (task / "comm").read_text().strip()
+            fields = (task / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue  # the thread ended meanwhile
+        out[name] = out.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / tick
+    return out
+
+
+def _cpu_delta(before: dict[str, float], after: dict[str, float]) -> dict[str, float]:
+    return {k: round(v - before.get(k, 0.0), 2) for k, v in sorted(after.items())
+            if v - before.get(k, 0.0) >= 0.01}
 
 
 def track_rate(bag: Path, params: Path) -> dict[str, Any]:
@@ -73,17 +106,31 @@ def track_rate(bag: Path, params: Path) -> dict[str, Any]:
             "frame_sets": s["frame_sets"], "error_3d_abs_mm": s["error_3d_abs_mm"]}
 
 
-def node_run(bag: Path, params: Path, cameras: list[str], stamps: list[int],
-             lockstep: bool, live_s: float = 10.0, timeout_s: float = 600.0,
-             rate: float = 1.0) -> dict[str, Any]:
-    """The node fed by ``bag_player``: lock-step once, or live (rate 1, ``/clock``) looped.
+def _wait_with_usage(proc: subprocess.Popen, timeout_s: float) -> float:
+    """Wait for ``proc`` to end (SIGINT at ``timeout_s``); its CPU seconds (user + system)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+        if pid == proc.pid:
+            proc.returncode = os.waitstatus_to_exitcode(status)
+            return usage.ru_utime + usage.ru_stime
+        if time.monotonic() > deadline and proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            deadline = float("inf")
+        time.sleep(0.05)
 
-    Live, the bag loops for ``live_s`` seconds (the default walk lasts 2 s; every pass is one
-    cheap re-initialisation, ``restarts``), and the rate is the node's processed frame sets
-    per second from its first estimate to the end, from its ``/diagnostics``.
-    ``node_log_tail``: the node's last log lines when it answered nothing. ``rate``: the
-    lock-step player's rate; after each answer the player still paces the next frame set
-    by bag time (one frame interval at rate 1), which ``UNPACED_RATE`` takes out.
+
+def node_run(bag: Path, params: Path, cameras: list[str], stamps: list[int],
+             lockstep: bool, timeout_s: float = 600.0, rate: float = 1.0) -> dict[str, Any]:
+    """The node fed by ``bag_player``: lock-step, or live (rate 1, ``/clock``), once.
+
+    The rate is the estimates per second received by a recorder over DDS, from the first
+    to the last. Live, the bag plays once at its own pace into a node that is already up
+    and warm (as it is for a live camera), so the rate is what the node keeps up with; the
+    player's and the node's CPU seconds over the replay say who took the cores (the node's
+    by thread: ``thread_cpu_s``). ``node_log_tail``: the node's last log lines when it
+    answered nothing. ``rate``: the lock-step player's rate (``UNPACED_RATE``: no bag-time
+    pacing at all).
     """
     from hppf_ros.demo import (
         DiagnosticsListener,
@@ -104,6 +151,7 @@ def node_run(bag: Path, params: Path, cameras: list[str], stamps: list[int],
                             stdout=log_file, stderr=subprocess.STDOUT)
     player_cmd = [*console_script("bag_player"), str(bag)]
     rss: float | None = None
+    live: dict[str, Any] = {}
     try:
         if lockstep:
             player = subprocess.run([*player_cmd, "--lockstep", "--rate", str(rate)], env=env,
@@ -114,15 +162,15 @@ def node_run(bag: Path, params: Path, cameras: list[str], stamps: list[int],
             recorder.wait_for(stamps, 10.0)
         else:
             time.sleep(LIVE_START_S)  # the node is up and warm, as it is for a live camera
-            looping = subprocess.Popen([*player_cmd, "--clock", str(CLOCK_HZ), "--loop"],
-                                       env=env, stdout=subprocess.DEVNULL,
-                                       stderr=subprocess.DEVNULL)
-            time.sleep(live_s)
-            _stop(looping, "bag_player", print)
+            cpu_before, start = thread_cpu_s(node.pid), time.monotonic()
+            playing = subprocess.Popen([*player_cmd, "--clock", str(CLOCK_HZ)], env=env,
+                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            live["player_cpu_s"] = round(_wait_with_usage(playing, timeout_s), 2)
+            live["replay_s"] = round(time.monotonic() - start, 2)
+            live["node_cpu_s"] = _cpu_delta(cpu_before, thread_cpu_s(node.pid))
         time.sleep(1.5)  # the node's last steps and a /diagnostics after them
         rss = _peak_rss_mb(node.pid)
         diag = dict(listener.last)
-        history = list(listener.history)
         number = listener.number
     finally:
         _stop(node, "tracker_node", print)
@@ -132,30 +180,46 @@ def node_run(bag: Path, params: Path, cameras: list[str], stamps: list[int],
     node_log = log_file.read().splitlines()
     log_file.close()
 
-    if lockstep:
-        times = sorted(recorder.arrivals.values())
-        answered = len(times)
-        fps = (answered - 1) / (times[-1] - times[0]) if answered > 1 else None
-    else:
-        done = [(t, int(v["frame_sets.processed"])) for t, v in history]
-        started = [(t, n) for t, n in done if n > 0]
-        answered = done[-1][1] if done else 0
-        fps = ((started[-1][1] - started[0][1]) / (started[-1][0] - started[0][0])
-               if len(started) > 1 and started[-1][0] > started[0][0] else None)
+    times = sorted(recorder.arrivals.values())
+    answered = len(times)
+    fps = (answered - 1) / (times[-1] - times[0]) if answered > 1 else None
     return {"answered": answered, "of": len(stamps), "fps": fps,
             "first_estimate_s": number("first_estimate_s"),
             "latency_ms": {k: number(f"latency_ms.{k}") for k in ("p50", "p95", "max")},
             "latency_from": diag.get("latency_ms.from"),
+            "step_ms": {k: number(f"step_ms.{k}") for k in ("p50", "p95")},
             "dropped": number("frame_sets.dropped"),
             "initialisations": number("initialisations"), "restarts": number("restarts"),
             "backgrounds": {k: v for k, v in diag.items() if k.startswith("background.")},
-            "peak_rss_mb": rss,
+            "peak_rss_mb": rss, **live,
             "node_log_tail": node_log[-15:] if answered == 0 else []}
 
 
+def long_bag(out: Path, sequence: str = LIVE_SEQUENCE,
+             cache_dir: Path | None = None) -> tuple[Path, list[int], list[str]]:
+    """``sequence`` (a long synthetic one, rendered once and cached) as a bag at ``out``.
+
+    Its frame set stamps and cameras. Every 3rd frame, as the demo's bag: 20 sets per
+    second of bag time.
+    """
+    from hppf_ros.bench.accuracy import sequence_root
+    from hppf_ros.data.bag.reader import BagReader
+    from hppf_ros.demo import convert
+
+    if not out.exists():
+        convert(sequence_root(sequence, cache_dir), out, None)
+    with BagReader(out) as reader:
+        return out, sorted(reader.ground_truth()), list(dict(reader.cameras))
+
+
 def run_node_bench(frames: int = 40, repeat: int = 1, live: bool = True,
-                   cache_dir: Path | None = None) -> dict[str, Any]:
-    """Every measurement of the module docstring, ``repeat`` times on one bag."""
+                   cache_dir: Path | None = None, live_bag: Path | None = None
+                   ) -> dict[str, Any]:
+    """Every measurement of the module docstring, ``repeat`` times on the same bags.
+
+    ``live_bag``: where the live sequence's bag is kept between benches (converting it
+    takes ~1 min; default: a temporary one).
+    """
     from hppf_ros.data.bag.reader import BagReader
     from hppf_ros.data.synth.cache import default_sequence
     from hppf_ros.demo import convert, node_parameters
@@ -169,6 +233,8 @@ def run_node_bench(frames: int = 40, repeat: int = 1, live: bool = True,
             stamps = sorted(reader.ground_truth())
             cameras = list(dict(reader.cameras))
         params = node_parameters(cameras, Path(tmp) / "node.yaml")
+        if live:
+            long = long_bag(live_bag or Path(tmp) / "live", cache_dir=cache_dir)
         for _ in range(repeat):
             run: dict[str, Any] = {
                 "track": track_rate(bag, params),
@@ -180,9 +246,29 @@ def run_node_bench(frames: int = 40, repeat: int = 1, live: bool = True,
                 run[f"ratio_{key}"] = (None if node_fps is None
                                        else node_fps / run["track"]["fps"])
             if live:
-                run["live"] = node_run(bag, params, cameras, stamps, False)
+                run["live"] = node_run(long[0], params, long[2], long[1], False)
+                run["goals_live"] = live_goals(run)
             runs.append(run)
-    return {"frames": len(stamps), "cameras": cameras, "runs": runs, "machine": machine_info()}
+    return {"frames": len(stamps), "cameras": cameras, "runs": runs,
+            "live_sequence": LIVE_SEQUENCE if live else None, "machine": machine_info()}
+
+
+def live_goals(run: dict[str, Any]) -> dict[str, Any]:
+    """Issue 14's live goals on one run: rate >= 0.9 x min(20, lock-step), p95 <= 2 x step.
+
+    The filter's time per frame is ``hppf track``'s median step in the same run, and the
+    node's own median step in the live replay (``step_ms.p50``, which includes the
+    competition for the cores with the player).
+    """
+    live, lock = run["live"], run["lockstep"]
+    target = 0.9 * min(20.0, lock["fps"] or 0.0)
+    p95 = live["latency_ms"]["p95"]
+    track_ms, step_ms = run["track"]["median_ms"], live["step_ms"]["p50"]
+    return {"rate_fps": live["fps"], "rate_target_fps": round(target, 2),
+            "rate_met": live["fps"] is not None and live["fps"] >= target,
+            "p95_ms": p95, "p95_over_track_step": None if p95 is None else p95 / track_ms,
+            "p95_over_node_step": None if p95 is None or not step_ms else p95 / step_ms,
+            "p95_met": p95 is not None and p95 <= 2.0 * track_ms}
 
 
 def text(result: dict[str, Any]) -> str:
@@ -198,10 +284,12 @@ def text(result: dict[str, Any]) -> str:
                 f"{lock['peak_rss_mb']} MB")
         live = r.get("live")
         if live:
-            lat = live["latency_ms"]
-            line += (f"; live {live['fps'] or 0:.2f} fps ({live['answered']}/{live['of']}), "
-                     f"first estimate {live['first_estimate_s']} s, latency p50 {lat['p50']} "
-                     f"/ p95 {lat['p95']} ms ({live['latency_from']}), peak RSS "
-                     f"{live['peak_rss_mb']} MB")
+            lat, goals = live["latency_ms"], r["goals_live"]
+            line += (f"; live {live['fps'] or 0:.2f} fps ({live['answered']}/{live['of']}, "
+                     f"goal {goals['rate_target_fps']}), first estimate "
+                     f"{live['first_estimate_s']} s, latency p50 {lat['p50']} / p95 "
+                     f"{lat['p95']} ms ({live['latency_from']}; node step p50 "
+                     f"{live['step_ms']['p50']} ms), peak RSS {live['peak_rss_mb']} MB, "
+                     f"CPU s player {live['player_cpu_s']} / node {live['node_cpu_s']}")
         lines.append(line)
     return "\n".join(lines)

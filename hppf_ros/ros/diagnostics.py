@@ -48,29 +48,34 @@ def percentile(values: list[float], q: float) -> float:
 
 
 class StepTimes:
-    """The last ``WINDOW`` steps: their latency and when each step's outputs were out.
+    """The last ``WINDOW`` steps: their latency, their own time, when their outputs were out.
 
     The latency [ms] runs from the frame set's header stamp to its published outputs, on
     the node's clock (the ROS clock: wall time from live cameras, bag time with
     ``use_sim_time`` and a player's ``/clock``), which includes transport and
     synchronisation. A stamp not on that clock (more than ``STAMP_CLOCK_LIMIT_NS`` away, or
     in the future) falls back to the monotonic time since the set was complete at the node
-    (``latency_ms.from`` says which the last step used). The rate [Hz] is the steps per
-    second over the window.
+    (``latency_ms.from`` says which the last step used). The step time [ms] runs from the
+    worker taking the set to its outputs out (conversion, tracking, publishing): the
+    latency's lower bound, against which a one-slot mailbox adds at most one more step and
+    the wait for a set to complete. The rate [Hz] is the steps per second over the window.
     """
 
     def __init__(self, window: int = WINDOW) -> None:
         self._latencies_ms: deque[float] = deque(maxlen=window)
+        self._steps_ms: deque[float] = deque(maxlen=window)
         self._done: deque[float] = deque(maxlen=window)
         self._source = ""
 
     def add(self, arrived_s: float, done_s: float, stamp_ns: int | None = None,
-            clock_ns: int | None = None) -> None:
+            clock_ns: int | None = None, taken_s: float | None = None) -> None:
         """One step: set complete at ``arrived_s``, answered at ``done_s`` (monotonic s).
 
         ``stamp_ns``: the set's header stamp; ``clock_ns``: the node's clock when the step's
-        outputs were out.
+        outputs were out; ``taken_s``: when the worker took the set (monotonic s).
         """
+        if taken_s is not None:
+            self._steps_ms.append((done_s - taken_s) * 1e3)
         age_ns = None if stamp_ns is None or clock_ns is None else clock_ns - stamp_ns
         if age_ns is not None and 0 <= age_ns <= STAMP_CLOCK_LIMIT_NS:
             self._latencies_ms.append(age_ns * 1e-6)
@@ -81,8 +86,11 @@ class StepTimes:
         self._done.append(done_s)
 
     def values(self) -> list[tuple[str, str]]:
-        """``rate_hz`` and ``latency_ms.{last,p50,p95,max,from}`` (``nan`` before a step)."""
-        done, lat = list(self._done), list(self._latencies_ms)
+        """``rate_hz``, ``latency_ms.{last,p50,p95,max,from}``, ``step_ms.{p50,p95}``.
+
+        ``nan`` before a step.
+        """
+        done, lat, steps = list(self._done), list(self._latencies_ms), list(self._steps_ms)
         span = done[-1] - done[0] if len(done) > 1 else 0.0
         rate = (len(done) - 1) / span if span > 0 else 0.0
         return [("rate_hz", f"{rate:.3f}"),
@@ -90,7 +98,9 @@ class StepTimes:
                 ("latency_ms.p50", f"{percentile(lat, 50):.1f}"),
                 ("latency_ms.p95", f"{percentile(lat, 95):.1f}"),
                 ("latency_ms.max", f"{max(lat):.1f}" if lat else "nan"),
-                ("latency_ms.from", self._source)]
+                ("latency_ms.from", self._source),
+                ("step_ms.p50", f"{percentile(steps, 50):.1f}"),
+                ("step_ms.p95", f"{percentile(steps, 95):.1f}")]
 
 
 @dataclasses.dataclass

@@ -56,6 +56,24 @@ EXECUTOR_STOP_TIMEOUT_S = 5.0
 
 #: Exit status of a run refused because of the user's input.
 USER_ERROR_STATUS = 2
+#: ``prctl`` option that names the calling thread (Linux ``PR_SET_NAME``).
+_PR_SET_NAME = 15
+
+
+def name_native_thread(name: str) -> bool:
+    """Give the calling thread ``name`` (15 bytes at most) as the kernel sees it.
+
+    Python's thread names stay inside Python; the kernel's (``/proc/<pid>/task/*/comm``,
+    ``top -H``, py-spy) let ``hppf bench node`` split the node's CPU time between the
+    executor and the worker. False where ``prctl`` is not available (not Linux).
+    """
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(_PR_SET_NAME, name.encode()[:15], 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
 
 
 class RosArgumentsError(HppfError):
@@ -166,6 +184,7 @@ class Spinner:
         self._thread = threading.Thread(target=self._spin, name="hppf_executor", daemon=True)
 
     def _spin(self) -> None:
+        name_native_thread("hppf_executor")
         try:
             self.executor.spin()
         except BaseException as err:  # noqa: BLE001 - handed to the main thread

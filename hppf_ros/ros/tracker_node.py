@@ -146,6 +146,7 @@ from hppf_ros.ros.params import (
     declare_node,
     declare_transport,
 )
+from hppf_ros.ros.shutdown import name_native_thread
 from hppf_ros.ros.sync import (
     ABSENT,
     ApproximateTimeSynchronizer,
@@ -520,6 +521,7 @@ class TrackerNode(Node):
     # ---------------------------------------------------------------- the worker
 
     def _run(self) -> None:
+        name_native_thread("hppf_worker")
         try:
             self.log.info(f"warm-up: {warm_up(self.config):.2f} s (compiled loops loaded)")
         except Exception as err:  # noqa: BLE001 - only the first estimate is slower without
@@ -530,12 +532,13 @@ class TrackerNode(Node):
             if item is None:
                 continue
             synced, arrived = item
+            taken = time.monotonic()
             built = self._frame_set(synced)
             if built is None:
                 continue
             frame_set, headers = built
             try:
-                self._process(frame_set, arrived, headers)
+                self._process(frame_set, (arrived, taken), headers)
             except Exception as err:  # noqa: BLE001 - one bad set must not end the node
                 with self._lock:
                     self.session.state = "reacquiring"  # the filter's state is unknown now
@@ -619,8 +622,9 @@ class TrackerNode(Node):
             self.log.info(f"camera {cam}: Gaussian background model from {len(frames)} "
                           f"frame(s) of {collector.topic}")
 
-    def _process(self, frame_set: FrameSet, arrived: float,
+    def _process(self, frame_set: FrameSet, arrived: tuple[float, float],
                  headers: dict[str, tuple[int, str]]) -> None:
+        """Track one frame set and publish it; ``arrived``: (complete, taken) monotonic s."""
         if self.params.init_use_ground_truth:
             frame_set = self._with_ground_truth(frame_set)
         self._use_backgrounds()
@@ -649,11 +653,15 @@ class TrackerNode(Node):
                       f"(confidence {step.estimate.confidence:.3g}); re-initialising with a "
                       f"new id")
 
-    def _answered(self, stamp_ns: int, arrived: float, estimate: bool = False) -> None:
-        """Record a published step: its latency, and the first estimate's delay."""
+    def _answered(self, stamp_ns: int, arrived: tuple[float, float],
+                  estimate: bool = False) -> None:
+        """Record a published step: its latency and time, and the first estimate's delay.
+
+        ``arrived``: when the set was complete and when the worker took it (monotonic s).
+        """
         done, clock_ns = time.monotonic(), self.get_clock().now().nanoseconds
         with self._lock:
-            self._times.add(arrived, done, stamp_ns, clock_ns)
+            self._times.add(arrived[0], done, stamp_ns, clock_ns, taken_s=arrived[1])
             if estimate and self._first_estimate_s is None and self._first_set_s is not None:
                 self._first_estimate_s = done - self._first_set_s
 
