@@ -34,6 +34,7 @@ from hppf_ros.data.humaneva import HumanEvaSequence
 from hppf_ros.data.synth.cache import default_sequence
 from hppf_ros.detect import (
     Detector,
+    DetectSettings,
     MotionHeading,
     ProportionError,
     bone_lengths,
@@ -80,34 +81,58 @@ def _blank(seq: HumanEvaSequence, frame: int, stamp_ns: int | None = None):
                                stamp_ns=fs.stamp_ns if stamp_ns is None else stamp_ns)
 
 
+def _first_detection(sequence, tracker, detector, frame):
+    """The session's path from ``frame``: wait (20 fps) until the hull has moved.
+
+    ``(frame set, its observations, heading hint, frame sets waited)``.
+    """
+    heading = MotionHeading(detector.settings)
+    for k in range(4):
+        fs = sequence.frame_set(frame + 3 * k)
+        obs = tracker.observe(fs)
+        ready, hint = heading.update(detector.blobs(obs)[1])
+        if ready:
+            return fs, obs, hint, k
+    raise AssertionError(f"frame {frame}: no heading after 4 frame sets")
+
+
 def test_detection_finds_the_walker_at_every_start(sequence, tracker, detector):
     true = fit_shape(np.array([sequence.frame_set(f).ground_truth
                                for f in sequence.frame_ids[::3]]))
     true_length = true.lengths[[0, 6, 7]].sum() + true.head_top_distance
     for frame in STARTS:
-        heading = MotionHeading(detector.settings)
-        for k in range(4):   # the session's path: wait until the hull has moved
-            fs = sequence.frame_set(frame + 3 * k)
-            obs = tracker.observe(fs)
-            ready, hint = heading.update(detector.blobs(obs)[1])
-            if ready:
-                break
+        fs, obs, hint, k = _first_detection(sequence, tracker, detector, frame)
         # measured: moved 5 cm after 1 frame set (2 at frame 91), within 25 deg of the walk
-        assert ready and hint is not None and k <= 2, frame
+        assert hint is not None and k <= 2, frame
         found = detector.detect(obs, hint)
         assert len(found.candidates) == 1, frame
         best = found.candidates[0]
         gt = fs.ground_truth
-        # measured: joints 57-147 mm mean (start 121 the worst), body length 3-55 mm
-        # off, shape lengths 16-23 mm mean, 39-53 mm worst (with the ankles' height left
-        # in the body length: 21-27 mean, 62 worst); without the heading the flipped
-        # starts were 357 and 235 mm
+        # measured: joints 38-64 mm mean (57-147 before the limb search; start 121 had
+        # its right shin folded up), body length 3-55 mm off, shape lengths 16-23 mm
+        # mean, 39-53 mm worst (with the ankles' height left in the body length: 21-27
+        # mean, 62 worst); without the heading the flipped starts were 357 and 235 mm
         assert np.linalg.norm(best.position_m[:2] - gt[0, :2]) < 0.08, frame
-        assert error_3d(gt, best.joints15).mean < 155.0, frame
+        assert error_3d(gt, best.joints15).mean < 85.0, frame
         assert abs(best.stature_m - true_length) < 0.07, frame
         assert 0.2 <= best.confidence <= 1.0
         error_mm = 1e3 * np.abs(best.shape.lengths - true.lengths)
         assert error_mm.mean() < 25.0 and error_mm.max() < 60.0, frame
+
+
+def test_limb_search_undoes_a_wrongly_bent_limb(sequence, tracker, detector):
+    """Start 121's detection without the limb search folds the right shin up (147 mm)."""
+    plain = Detector(detector.cameras, tracker.apm,
+                     settings=DetectSettings(limb_search_rounds=0, refine_top=3, heading_gap=1))
+    for frame in (121, 91):
+        fs, obs, hint, _ = _first_detection(sequence, tracker, detector, frame)
+        old = plain.detect(obs, hint).candidates[0]
+        new = detector.detect(obs, hint).candidates[0]
+        gt = fs.ground_truth
+        # measured: 147 -> 64 mm (121), 98 -> 39 mm (91); scores -111.4 -> -110.1 and
+        # -94.0 -> -84.0 nats: the search finds poses the likelihood prefers
+        assert new.log_likelihood > old.log_likelihood, frame
+        assert error_3d(gt, new.joints15).mean < error_3d(gt, old.joints15).mean - 30.0, frame
 
 
 def test_an_empty_room_gives_no_candidate(sequence, tracker, detector):
@@ -180,3 +205,4 @@ def test_searching_state_and_keeping_up(sequence):
     assert session.counters.skipped["detection.heading"] == 1
     assert step.event == "initialised" and step.source == "detection"
     assert session.state == "tracking"
+

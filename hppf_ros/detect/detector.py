@@ -26,9 +26,13 @@
    at the blob's centre with the ankles at their height above the floor, scored in one
    batched call of the whole-body likelihood (silhouette and global terms: no reference
    colours exist before a track);
-4. **refine**: the best ``refine_top`` hypotheses of distinct headings go through the
-   batched coordinate search of :func:`hppf_ros.filters.refine.refine` over every
-   parameter, and the best one is the candidate.
+4. **limb search**: the best ``refine_top`` hypotheses of headings ``heading_gap`` steps
+   apart (and, without a heading hint, each turned round) take, limb by limb, the
+   library pose's angles that score best with the rest of the body fixed
+   (:meth:`Detector._limb_search`);
+5. **refine**: then the batched coordinate search of
+   :func:`hppf_ros.filters.refine.refine` over every parameter; the best scored is the
+   candidate.
 
 A candidate's ``confidence`` is the tracker's own (``Estimate.confidence``: the global
 likelihood per camera times the share of the skeleton on the foreground), so
@@ -66,6 +70,11 @@ from hppf_ros.observe import Observation, sample
 MIN_VOLUME_M3 = 0.03
 _ANKLES = [JOINT_INDEX["left_ankle"], JOINT_INDEX["right_ankle"]]
 _BONES = np.array(BONES)
+#: The limbs (and the head) whose angles the limb search takes from the library one at a time.
+_LIMB_COLUMNS = [np.array([PARAM_INDEX[n] for n in PARAM_NAMES if n.startswith(prefixes)])
+                 for prefixes in (("neck_",), ("left_shoulder", "left_elbow"),
+                                  ("right_shoulder", "right_elbow"), ("left_hip", "left_knee"),
+                                  ("right_hip", "right_knee"))]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,21 +90,29 @@ class DetectSettings:
     Heading from motion (:class:`MotionHeading`, used by the session): a silhouette barely
     tells front from back, but a walker moves the way they face. The hull's centre must
     move ``motion_heading_m`` (m) from where it was first seen, within ``motion_wait_sets``
-    further frame sets (else the person is taken as standing and detected without it);
-    then only headings within ``heading_window_rad`` of the motion are tried. 0 sets turn
-    it off.
+    further frame sets (else the person is taken as standing and detected without it; one
+    who moved less than ``standing_m`` (m) in the first further set is taken as standing
+    at once: a walker moves 4-12 cm a set at 20 fps); then only headings within
+    ``heading_window_rad`` of the motion are tried. 0 sets turn it off.
+    The refined hypotheses' headings are at least ``heading_gap`` heading steps apart
+    (circularly), so the runners-up are other headings rather than the best one's
+    neighbours. ``limb_search_rounds``: rounds of :meth:`Detector._limb_search` on each
+    hypothesis before it is refined (0 turns it off).
     """
 
     headings: int = 16
-    refine_top: int = 3
+    refine_top: int = 4
     refine_rounds: int = 3
     refine_steps: int = 5
     refine_position_m: float = 0.1
     refine_angle_rad: float = 0.5
+    limb_search_rounds: int = 2
     min_confidence: float = 0.2
     cell_m: float = 0.1
     motion_heading_m: float = 0.05
     motion_wait_sets: int = 2
+    standing_m: float = 0.02
+    heading_gap: int = 2
     heading_window_rad: float = float(np.radians(60.0))
 
 
@@ -109,7 +126,10 @@ class Candidate:
       ``shape``: the body shape from the stature;
     * ``confidence`` in [0, 1] (module docstring); ``log_likelihood``: the whole-body score
       of ``params`` (prior + parts + global, nats);
-    * ``volume_m3``: the hull blob's occupied volume.
+    * ``volume_m3``: the hull blob's occupied volume;
+    * ``hypotheses (K, 24)``: every refined start pose, best score first (``params`` is the
+      first), with their whole-body scores ``hypothesis_scores (K,)`` (nats): the runners-up
+      (other headings, often a turned-round twin within a few nats) for diagnostics.
     """
 
     position_m: np.ndarray
@@ -121,6 +141,8 @@ class Candidate:
     confidence: float
     log_likelihood: float
     volume_m3: float
+    hypotheses: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, N_PARAMS)))
+    hypothesis_scores: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -222,8 +244,11 @@ class Detector:
         best = []
         yaw_index = np.round(hyp[:, PARAM_INDEX["body_yaw"]] / (2 * np.pi)
                              * self.settings.headings).astype(int) % self.settings.headings
+        n = self.settings.headings
+        gap = min(max(1, self.settings.heading_gap), n // (2 * self.settings.refine_top) or 1)
         for i in np.argsort(-score):
-            if all(yaw_index[i] != yaw_index[j] for j in best):
+            if all(min((yaw_index[i] - yaw_index[j]) % n, (yaw_index[j] - yaw_index[i]) % n)
+                   >= gap for j in best):
                 best.append(int(i))
             if len(best) == self.settings.refine_top:
                 break
@@ -233,14 +258,11 @@ class Detector:
         if heading_hint_rad is None:
             starts = np.concatenate([starts, starts])
             starts[len(best):, PARAM_INDEX["body_yaw"]] += np.pi
-        refined = [refine(x, likelihood, self._refine_config) for x in starts]
-        top = refined[0]
-        top_score = -np.inf
-        for r in refined:
-            s = float(whole_body(likelihood, r.params[None])[0][0])
-            if s > top_score:
-                top, top_score = r, s
-        params = top.params
+        starts = np.array([self._limb_search(x, likelihood) for x in starts])
+        refined = np.array([refine(x, likelihood, self._refine_config).params for x in starts])
+        scores = whole_body(likelihood, refined)[0]
+        order = np.argsort(-scores, kind="stable")
+        params, top_score = refined[order[0]], float(scores[order[0]])
         joints = joint_positions(params[None], shape)[0]
         log_global = float(likelihood.log_global(params[None])[0])
         support = foreground_support(joints, self.cameras, observations)
@@ -248,7 +270,36 @@ class Detector:
             position_m=params[0:3].copy(), heading_rad=float(params[PARAM_INDEX["body_yaw"]]),
             stature_m=stature, params=params, joints15=joints, shape=shape,
             confidence=float(_confidence(log_global, support, len(self.cameras))),
-            log_likelihood=top_score, volume_m3=blob.volume_m3)
+            log_likelihood=top_score, volume_m3=blob.volume_m3,
+            hypotheses=refined[order], hypothesis_scores=scores[order])
+
+    def _limb_search(self, params: np.ndarray, likelihood: BodyLikelihood) -> np.ndarray:
+        """``params`` with each limb's angles the library pose's that scores best there.
+
+        The hypotheses place whole library poses, so a pose whose legs fit and whose arms
+        do not competes with one the other way round; the coordinate search of
+        :func:`refine` then climbs from whichever won and stays on the wrong side of an
+        elbow or knee (the true pose scored 6-35 nats above the refined detection on
+        every start measured, docs/detection.md). Here every limb (and the head) tries
+        every library pose's angles with the rest of the body fixed, all in one batched
+        call per round, and takes the best if it beats the pose as it is.
+        """
+        x = np.asarray(params, float).copy()
+        lib = self.library
+        for _ in range(self.settings.limb_search_rounds):
+            cands = [x[None]]
+            for cols in _LIMB_COLUMNS:
+                c = np.repeat(x[None], len(lib), axis=0)
+                c[:, cols] = lib[:, cols]
+                cands.append(c)
+            score = whole_body(likelihood, np.concatenate(cands))[0]
+            blocks = score[1:].reshape(len(_LIMB_COLUMNS), len(lib))
+            better = [i for i, block in enumerate(blocks) if block.max() > score[0]]
+            for i in better:
+                x[_LIMB_COLUMNS[i]] = lib[int(np.argmax(blocks[i])), _LIMB_COLUMNS[i]]
+            if not better:
+                break
+        return x
 
 
 class MotionHeading:
@@ -273,7 +324,8 @@ class MotionHeading:
         """``(detect now, heading hint rad or None)`` after this frame set's ``people``.
 
         Not yet when someone was just seen for the first time, or has moved less than
-        ``motion_heading_m`` and fewer than ``motion_wait_sets`` frame sets have passed.
+        ``motion_heading_m`` (but, after one set, at least ``standing_m``) and fewer
+        than ``motion_wait_sets`` frame sets have passed.
         The blob followed is the one nearest the first sighting.
         """
         s = self.settings
@@ -291,7 +343,8 @@ class MotionHeading:
         if np.linalg.norm(move) >= s.motion_heading_m:
             self.reset()
             return True, float(np.arctan2(move[1], move[0]))
-        if self._waited >= s.motion_wait_sets:
+        if self._waited >= s.motion_wait_sets or (self._waited == 1
+                                                  and np.linalg.norm(move) < s.standing_m):
             self.reset()
             return True, None
         return False, None
