@@ -59,7 +59,36 @@ def mahalanobis(kind: KindModel, heads: np.ndarray) -> np.ndarray:
     white = (z @ chol.reshape(n_clusters * q, q).T).reshape(-1, n_clusters, q)
     np.subtract(np.matmul(chol, kind.mean[:, :, None])[..., 0], white, out=white)
     white *= white
-    return white.sum(axis=-1)
+    return last_axis_sum(white)
+
+
+def last_axis_sum(x: np.ndarray) -> np.ndarray:
+    """``x.sum(axis=-1)`` bit for bit (NumPy's pairwise sum, ``n <= 128``), column-wise.
+
+    A reduction over a short last axis (the ``q`` whitened components) runs NumPy's
+    inner loop once per row, ``P * C`` times; the same additions as whole-column
+    operations (eight accumulators, combined as NumPy combines them) cost a few array
+    passes. Longer axes fall back to ``x.sum``.
+    """
+    n = x.shape[-1]
+    if n > 128 or n == 0:
+        return x.sum(axis=-1)
+    if n < 8:
+        out = x[..., 0].copy()
+        for i in range(1, n):
+            out += x[..., i]
+        return out
+    acc = [x[..., j].copy() for j in range(8)]
+    i = 8
+    while i < n - n % 8:
+        for j in range(8):
+            acc[j] += x[..., i + j]
+        i += 8
+    out = (acc[0] + acc[1]) + (acc[2] + acc[3])
+    out += (acc[4] + acc[5]) + (acc[6] + acc[7])
+    for j in range(i, n):
+        out += x[..., j]
+    return out
 
 
 def match(kind: KindModel, history: np.ndarray,
