@@ -165,19 +165,24 @@ def _extent(rx: float, ry: float, x: float, y: float) -> float:
     return np.sqrt(t * t + t2 * t2)
 
 
-def _rim(rc: np.ndarray, per_cam: np.ndarray, c: int, q: tuple[float, float, float],
-         vec: tuple[float, float, float], size: float, one: float) -> tuple[float, float]:
-    """Image offset ``(du, dv)`` of the rim point ``size`` along camera-frame ``vec`` at ``q``.
-
-    The pinhole Jacobian at the axis end ``q`` (world, m) of camera ``c`` applied to the
-    3D offset, as in :func:`_footprints_numpy`.
-    """
+def _pinhole(rc: np.ndarray, per_cam: np.ndarray, c: int, q: tuple[float, float, float],
+             one: float) -> tuple[float, float, float]:
+    """``(1 / z, x / z, y / z)`` of the world point ``q`` (m) in camera ``c``'s frame."""
     xc0 = rc[c, 0, 0] * q[0] + rc[c, 0, 1] * q[1] + rc[c, 0, 2] * q[2] + per_cam[c, 6]
     xc1 = rc[c, 1, 0] * q[0] + rc[c, 1, 1] * q[1] + rc[c, 1, 2] * q[2] + per_cam[c, 7]
     xc2 = rc[c, 2, 0] * q[0] + rc[c, 2, 1] * q[1] + rc[c, 2, 2] * q[2] + per_cam[c, 8]
     inv_z = one / xc2
-    xn = xc0 * inv_z
-    yn = xc1 * inv_z
+    return inv_z, xc0 * inv_z, xc1 * inv_z
+
+
+def _rim(per_cam: np.ndarray, c: int, end: tuple[float, float, float],
+         vec: tuple[float, float, float], size: float) -> tuple[float, float]:
+    """Image offset ``(du, dv)`` of the rim point ``size`` (m) along camera-frame ``vec``.
+
+    The pinhole Jacobian at an axis end (``end = _pinhole(...)`` of it) applied to the 3D
+    offset, as in :func:`_footprints_numpy`.
+    """
+    inv_z, xn, yn = end
     k = size * inv_z
     dx = (vec[0] - xn * vec[2]) * k
     dy = (vec[1] - yn * vec[2]) * k
@@ -199,10 +204,12 @@ def _footprint_loops(rot: np.ndarray, org: np.ndarray, length: np.ndarray, half:
     tiny, end_on_eps, min_depth, nan, inf = consts[0], consts[1], consts[2], consts[3], consts[4]
     one, zero = consts[5], consts[6]
     rows = n_part * n_k
+    # camera-major, so that consecutive iterations write consecutive output slots
     for chunk in prange(chunks):
-        for row in range(chunk * rows // chunks, (chunk + 1) * rows // chunks):
-            p = row // n_k
-            k = row % n_k
+        for cam_row in range(chunk * n_cam * rows // chunks, (chunk + 1) * n_cam * rows // chunks):
+            c = cam_row // rows
+            p = (cam_row % rows) // n_k
+            k = cam_row % n_k
             z0, z1, z2 = rot[p, k, 0, 2], rot[p, k, 1, 2], rot[p, k, 2, 2]
             lx0, lx1, lx2 = rot[p, k, 0, 0], rot[p, k, 1, 0], rot[p, k, 2, 0]
             ly0, ly1, ly2 = rot[p, k, 0, 1], rot[p, k, 1, 1], rot[p, k, 2, 1]
@@ -210,74 +217,76 @@ def _footprint_loops(rot: np.ndarray, org: np.ndarray, length: np.ndarray, half:
             h, ln = half[k], length[k]
             m0, m1, m2 = a[0] + h * z0, a[1] + h * z1, a[2] + h * z2          # centre
             b = (a[0] + ln * z0, a[1] + ln * z1, a[2] + ln * z2)
-            for c in range(n_cam):
-                rel0 = m0 - per_cam[c, 0]
-                rel1 = m1 - per_cam[c, 1]
-                rel2 = m2 - per_cam[c, 2]
-                ax0, ax1, ax2 = rc[c, 2, 0], rc[c, 2, 1], rc[c, 2, 2]
-                depth = rel0 * ax0 + rel1 * ax1 + rel2 * ax2
-                ray0, ray1, ray2 = _unit(rel0, rel1, rel2, tiny, one)
-                w0 = z1 * ray2 - z2 * ray1
-                w1 = z2 * ray0 - z0 * ray2
-                w2 = z0 * ray1 - z1 * ray0
-                if w0 * w0 + w1 * w1 + w2 * w2 < end_on_eps:
-                    w0 = ray1 * zero - ray2 * zero
-                    w1 = ray2 * one - ray0 * zero
-                    w2 = ray0 * zero - ray1 * one
-                w0, w1, w2 = _unit(w0, w1, w2, tiny, one)
-                e0 = ray1 * w2 - ray2 * w1
-                e1 = ray2 * w0 - ray0 * w2
-                e2 = ray0 * w1 - ray1 * w0
-                sign = -one if e0 * z0 + e1 * z1 + e2 * z2 < zero else one
-                e0, e1, e2 = e0 * sign, e1 * sign, e2 * sign
-                w0, w1, w2 = w0 * sign, w1 * sign, w2 * sign
-                xw = lx0 * w0 + lx1 * w1 + lx2 * w2
-                yw = ly0 * w0 + ly1 * w1 + ly2 * w2
-                xe = lx0 * e0 + lx1 * e1 + lx2 * e2
-                ye = ly0 * e0 + ly1 * e1 + ly2 * e2
-                wc = (rc[c, 0, 0] * w0 + rc[c, 0, 1] * w1 + rc[c, 0, 2] * w2,
-                      rc[c, 1, 0] * w0 + rc[c, 1, 1] * w1 + rc[c, 1, 2] * w2,
-                      rc[c, 2, 0] * w0 + rc[c, 2, 1] * w1 + rc[c, 2, 2] * w2)
-                ec = (rc[c, 0, 0] * e0 + rc[c, 0, 1] * e1 + rc[c, 0, 2] * e2,
-                      rc[c, 1, 0] * e0 + rc[c, 1, 1] * e1 + rc[c, 1, 2] * e2,
-                      rc[c, 2, 0] * e0 + rc[c, 2, 1] * e1 + rc[c, 2, 2] * e2)
-                # the section's extents across (hw) and along (cap) at each end, metres
-                sa_u, sa_v = _rim(rc, per_cam, c, a, wc, _extent(rx[0, k], ry[0, k], xw, yw), one)
-                ca_u, ca_v = _rim(rc, per_cam, c, a, ec, _extent(rx[0, k], ry[0, k], xe, ye), one)
-                sb_u, sb_v = _rim(rc, per_cam, c, b, wc, _extent(rx[1, k], ry[1, k], xw, yw), one)
-                cb_u, cb_v = _rim(rc, per_cam, c, b, ec, _extent(rx[1, k], ry[1, k], xe, ye), one)
-                au, av = uv[c, p, k, 0, 0], uv[c, p, k, 0, 1]
-                bu, bv = uv[c, p, k, 1, 0], uv[c, p, k, 1, 1]
-                cu0, cu1 = au - sa_u - ca_u, au + sa_u - ca_u
-                cu2, cu3 = bu + sb_u + cb_u, bu - sb_u + cb_u
-                cv0, cv1 = av - sa_v - ca_v, av + sa_v - ca_v
-                cv2, cv3 = bv + sb_v + cb_v, bv - sb_v + cb_v
-                dz = h * (z0 * ax0 + z1 * ax1 + z2 * ax2)
-                front = (depth - abs(dz)) > min_depth
-                if not front:
-                    cu0 = cu1 = cu2 = cu3 = cv0 = cv1 = cv2 = cv3 = nan
-                cus = (cu0, cu1, cu2, cu3)
-                cvs = (cv0, cv1, cv2, cv3)
-                for q in range(4):
-                    corners[0, q, c, p, k] = cus[q]
-                    corners[1, q, c, p, k] = cvs[q]
-                    du = cus[(q + 1) % 4] - cus[q]
-                    dv = cvs[(q + 1) % 4] - cvs[q]
-                    lines[q, 0, c, p, k] = -dv
-                    lines[q, 1, c, p, k] = du
-                    lines[q, 2, c, p, k] = dv * cus[q] - du * cvs[q]
-                box[0, c, p, k] = _nan_min(_nan_min(_nan_min(cu0, cu1), cu2), cu3)
-                box[1, c, p, k] = _nan_min(_nan_min(_nan_min(cv0, cv1), cv2), cv3)
-                box[2, c, p, k] = _nan_max(_nan_max(_nan_max(cu0, cu1), cu2), cu3)
-                box[3, c, p, k] = _nan_max(_nan_max(_nan_max(cv0, cv1), cv2), cv3)
-                depth_out[c, p, k] = depth if front else inf
-                front_out[c, p, k] = front
+            rel0 = m0 - per_cam[c, 0]
+            rel1 = m1 - per_cam[c, 1]
+            rel2 = m2 - per_cam[c, 2]
+            ax0, ax1, ax2 = rc[c, 2, 0], rc[c, 2, 1], rc[c, 2, 2]
+            depth = rel0 * ax0 + rel1 * ax1 + rel2 * ax2
+            ray0, ray1, ray2 = _unit(rel0, rel1, rel2, tiny, one)
+            w0 = z1 * ray2 - z2 * ray1
+            w1 = z2 * ray0 - z0 * ray2
+            w2 = z0 * ray1 - z1 * ray0
+            if w0 * w0 + w1 * w1 + w2 * w2 < end_on_eps:
+                w0 = ray1 * zero - ray2 * zero
+                w1 = ray2 * one - ray0 * zero
+                w2 = ray0 * zero - ray1 * one
+            w0, w1, w2 = _unit(w0, w1, w2, tiny, one)
+            e0 = ray1 * w2 - ray2 * w1
+            e1 = ray2 * w0 - ray0 * w2
+            e2 = ray0 * w1 - ray1 * w0
+            sign = -one if e0 * z0 + e1 * z1 + e2 * z2 < zero else one
+            e0, e1, e2 = e0 * sign, e1 * sign, e2 * sign
+            w0, w1, w2 = w0 * sign, w1 * sign, w2 * sign
+            xw = lx0 * w0 + lx1 * w1 + lx2 * w2
+            yw = ly0 * w0 + ly1 * w1 + ly2 * w2
+            xe = lx0 * e0 + lx1 * e1 + lx2 * e2
+            ye = ly0 * e0 + ly1 * e1 + ly2 * e2
+            wc = (rc[c, 0, 0] * w0 + rc[c, 0, 1] * w1 + rc[c, 0, 2] * w2,
+                  rc[c, 1, 0] * w0 + rc[c, 1, 1] * w1 + rc[c, 1, 2] * w2,
+                  rc[c, 2, 0] * w0 + rc[c, 2, 1] * w1 + rc[c, 2, 2] * w2)
+            ec = (rc[c, 0, 0] * e0 + rc[c, 0, 1] * e1 + rc[c, 0, 2] * e2,
+                  rc[c, 1, 0] * e0 + rc[c, 1, 1] * e1 + rc[c, 1, 2] * e2,
+                  rc[c, 2, 0] * e0 + rc[c, 2, 1] * e1 + rc[c, 2, 2] * e2)
+            # the section's extents across (hw) and along (cap) at each end, metres
+            at_a = _pinhole(rc, per_cam, c, a, one)
+            at_b = _pinhole(rc, per_cam, c, b, one)
+            sa_u, sa_v = _rim(per_cam, c, at_a, wc, _extent(rx[0, k], ry[0, k], xw, yw))
+            ca_u, ca_v = _rim(per_cam, c, at_a, ec, _extent(rx[0, k], ry[0, k], xe, ye))
+            sb_u, sb_v = _rim(per_cam, c, at_b, wc, _extent(rx[1, k], ry[1, k], xw, yw))
+            cb_u, cb_v = _rim(per_cam, c, at_b, ec, _extent(rx[1, k], ry[1, k], xe, ye))
+            au, av = uv[c, p, k, 0, 0], uv[c, p, k, 0, 1]
+            bu, bv = uv[c, p, k, 1, 0], uv[c, p, k, 1, 1]
+            cu0, cu1 = au - sa_u - ca_u, au + sa_u - ca_u
+            cu2, cu3 = bu + sb_u + cb_u, bu - sb_u + cb_u
+            cv0, cv1 = av - sa_v - ca_v, av + sa_v - ca_v
+            cv2, cv3 = bv + sb_v + cb_v, bv - sb_v + cb_v
+            dz = h * (z0 * ax0 + z1 * ax1 + z2 * ax2)
+            front = (depth - abs(dz)) > min_depth
+            if not front:
+                cu0 = cu1 = cu2 = cu3 = cv0 = cv1 = cv2 = cv3 = nan
+            cus = (cu0, cu1, cu2, cu3)
+            cvs = (cv0, cv1, cv2, cv3)
+            for q in range(4):
+                corners[0, q, c, p, k] = cus[q]
+                corners[1, q, c, p, k] = cvs[q]
+                du = cus[(q + 1) % 4] - cus[q]
+                dv = cvs[(q + 1) % 4] - cvs[q]
+                lines[q, 0, c, p, k] = -dv
+                lines[q, 1, c, p, k] = du
+                lines[q, 2, c, p, k] = dv * cus[q] - du * cvs[q]
+            box[0, c, p, k] = _nan_min(_nan_min(_nan_min(cu0, cu1), cu2), cu3)
+            box[1, c, p, k] = _nan_min(_nan_min(_nan_min(cv0, cv1), cv2), cv3)
+            box[2, c, p, k] = _nan_max(_nan_max(_nan_max(cu0, cu1), cu2), cu3)
+            box[3, c, p, k] = _nan_max(_nan_max(_nan_max(cv0, cv1), cv2), cv3)
+            depth_out[c, p, k] = depth if front else inf
+            front_out[c, p, k] = front
 
 
 _unit = compile_loops(_unit) or _unit   # called by the compiled loop below
 _nan_min = compile_loops(_nan_min) or _nan_min
 _nan_max = compile_loops(_nan_max) or _nan_max
 _rim = compile_loops(_rim) or _rim
+_pinhole = compile_loops(_pinhole) or _pinhole
 _extent = compile_loops(_extent) or _extent
 _footprint_kernel = compile_parallel(_footprint_loops)
 
