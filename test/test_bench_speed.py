@@ -77,7 +77,7 @@ def test_speed_json_shape(tiny_result):
 def test_ratios_and_targets_from_results():
     stages = {s: {"median": 10.0, "p95": 12.0, "mean": 10.0} for s in TIMING_STAGES}
     results = [
-        {"particles": 200, "cameras": 4, "algorithm": "hppf", "median_ms": 40.0,
+        {"particles": 200, "cameras": 4, "algorithm": "hppf", "median_ms": 25.0,
          "stages_ms": stages, "peak_rss_mb": 300.0},
         {"particles": 1000, "cameras": 4, "algorithm": "hppf", "median_ms": 250.0,
          "stages_ms": stages, "peak_rss_mb": 1600.0},
@@ -86,19 +86,21 @@ def test_ratios_and_targets_from_results():
     baseline = {"particles": 200, "cameras": 4, "algorithm": "hppf", "median_ms": 800.0,
                 "stages_ms": base_stages}
     speed.add_ratios(results, baseline)
-    assert results[0]["speedup_vs_baseline"] == 20.0
+    assert results[0]["speedup_vs_baseline"] == 32.0
     assert results[0]["likelihood_speedup_vs_baseline"] == 40.0
     assert "speedup_vs_baseline" not in results[1]
-    assert results[0]["speedup_vs_paper"] == 325.0          # 13 s / 40 ms
+    assert results[0]["speedup_vs_paper"] == 520.0          # 13 s / 25 ms
     assert results[1]["paper_ms"] == 65000.0
     t = speed.targets(results)
-    assert t["median_ms_200x4"] == {"target": 50.0, "measured": 40.0, "met": True}
-    assert t["median_ms_1000x4"]["met"] is False
+    # issue 14's goals: 28 ms at 200 x 4, 80 ms at 1000 x 4, at most 500 MB
+    assert t["median_ms_200x4"] == {"target": 28.0, "measured": 25.0, "met": True}
+    assert t["median_ms_1000x4"] == {"target": 80.0, "measured": 250.0, "met": False}
     assert t["peak_rss_mb"]["measured"] == 1600.0 and t["peak_rss_mb"]["met"] is False
+    assert speed.targets([dict(results[0], peak_rss_mb=500.0)])["peak_rss_mb"]["met"] is True
     md = report.speed_markdown({"machine": {}, "results": [
         dict(r, p95_ms=50.0, evaluations_per_s=1.0) for r in results], "baseline": None,
         "targets": t})
-    assert "| hppf | 200 | 4 | 40.0 | 50.0 |" in md
+    assert "| hppf | 200 | 4 | 25.0 | 50.0 |" in md
     assert "**not met**" in md and "**met**" in md
 
 

@@ -35,8 +35,10 @@ code, so its ratio would compare schedules, not implementations. The baseline ru
 frames (it is slow by design) at the paper's configuration, 200 particles x 4 cameras.
 
 The ratio to the paper is reported as well, with the obvious caveat that it mixes 2007
-hardware with today's. Targets (hppf, 4 cameras): median <= 50 ms at 200 particles,
-<= 200 ms at 1000; peak RSS < 1.5 GB in every configuration.
+hardware with today's. Targets (issue 14; hppf, 4 cameras): median <= 28 ms at 200
+particles (0.8 x the 35 ms of a serial C++ annealed particle filter on the same
+sequence), <= 80 ms at 1000 (the accuracy of 1000 particles at 12 frame sets per
+second); peak RSS <= 500 MB in every configuration.
 """
 
 from __future__ import annotations
@@ -58,8 +60,8 @@ from hppf_ros.estimate import TIMING_STAGES
 PAPER_MS_PER_PARTICLE_4VIEWS = 65.0
 PAPER_PARTICLES = 200
 PAPER_MS_PER_FRAME = 13000.0
-TARGETS: dict[str, float] = {"median_ms_200x4": 50.0, "median_ms_1000x4": 200.0,
-                             "peak_rss_mb": 1536.0}
+TARGETS: dict[str, float] = {"median_ms_200x4": 28.0, "median_ms_1000x4": 80.0,
+                             "peak_rss_mb": 500.0}
 BASELINE_FRAMES = 3
 WORKER_MARK = "HPPF-SPEED-RESULT "
 
@@ -177,11 +179,9 @@ def targets(results: Sequence[dict[str, Any]]) -> dict[str, Any]:
         return None
 
     peak = max((r["peak_rss_mb"] for r in results), default=None)
-    out = {"median_ms_200x4": _target(median_at(200), TARGETS["median_ms_200x4"]),
-           "median_ms_1000x4": _target(median_at(1000), TARGETS["median_ms_1000x4"]),
-           "peak_rss_mb": _target(peak, TARGETS["peak_rss_mb"])}
-    out["peak_rss_mb"]["met"] = None if peak is None else bool(peak < TARGETS["peak_rss_mb"])
-    return out
+    return {"median_ms_200x4": _target(median_at(200), TARGETS["median_ms_200x4"]),
+            "median_ms_1000x4": _target(median_at(1000), TARGETS["median_ms_1000x4"]),
+            "peak_rss_mb": _target(peak, TARGETS["peak_rss_mb"])}
 
 
 def add_ratios(results: list[dict[str, Any]], baseline: dict[str, Any] | None) -> None:
