@@ -35,13 +35,15 @@ Why not ``ros2 bag play``: rosbag2 has no pip wheel, and the bags' extrinsics li
   later wins, as tf2 does) and each ``world -> <cam>_optical_frame`` transform is relayed as
   a latched geometry_msgs/TransformStamped on ``/<cam>/extrinsics`` (the package convention
   of ros-conventions.md 4.5); when tf2_msgs *is* importable ``/tf_static`` is replayed too;
-- ``--clock [HZ]`` publishes rosgraph_msgs/Clock on ``/clock`` from a wall timer (default
-  40 Hz), carrying the player's bag time (paused while ``--lockstep`` waits), so nodes run
-  with ``use_sim_time:=true``; a ``/clock`` recorded in the bag is then not replayed. The
-  timer runs on the steady clock: the player itself may be given ``use_sim_time:=true`` (a
-  launch file passes it to every node), and a timer on its ROS clock would wait for the
-  ``/clock`` only it publishes, so none would ever go out. Every other wait of the player
-  is on the monotonic wall clock too, so a paused ``/clock`` holds up nothing;
+- ``--clock [HZ]`` publishes rosgraph_msgs/Clock on ``/clock`` at HZ (default 40 Hz),
+  carrying the player's bag time (paused while ``--lockstep`` waits), so nodes run with
+  ``use_sim_time:=true``; a ``/clock`` recorded in the bag is then not replayed. The ticks
+  come from a thread of their own on the monotonic clock, not from an executor timer: the
+  player itself may be given ``use_sim_time:=true`` (a launch file passes it to every
+  node), and a timer on its ROS clock would wait for the ``/clock`` only it publishes; and
+  rclpy's executor costs ~0.5 ms of Python per timer callback, which at 200 Hz was a third
+  of the player's CPU in a live replay (``hppf bench node``). Every other wait of the
+  player is on the monotonic wall clock too, so a paused ``/clock`` holds up nothing;
 - ``--lockstep`` first waits until every replayed topic has a subscriber, then after each
   frame set (all messages sharing one bag time, at least one of them an ``/<cam>/image_raw``;
   the background frames, 1 ms before the first set, go out before it unanswered) waits until
@@ -280,7 +282,7 @@ class BagSource:
 class PlaybackClock:
     """The player's bag time: runs at ``rate`` from a monotonic wall clock, can pause.
 
-    Thread-safe: the play loop moves it, the /clock timer reads it. It starts paused at
+    Thread-safe: the play loop moves it, the /clock thread reads it. It starts paused at
     ``bag_start_ns`` (``--delay`` and the lockstep start-up wait do not advance it).
     """
 
@@ -433,15 +435,15 @@ class BagPlayer:
                 pub.publish(raw)
                 self.publishers[extrinsics_topic(camera)] = pub
         self._clock_pub = None
+        self._clock_thread: threading.Thread | None = None
+        self._clock_done = threading.Event()
         if args.clock is not None:
-            from rclpy.clock import Clock as RclpyClock
-            from rclpy.clock import ClockType
             from rosgraph_msgs.msg import Clock
 
             self._clock_pub = self.node.create_publisher(Clock, CLOCK_TOPIC, qos.CLOCK_QOS)
-            # Steady, not the node's clock: under use_sim_time that one follows /clock.
-            self.node.create_timer(1.0 / args.clock, self._publish_clock,
-                                   clock=RclpyClock(clock_type=ClockType.STEADY_TIME))
+            self._clock_thread = threading.Thread(target=self._tick_clock, args=(args.clock,),
+                                                  name="hppf_clock", daemon=True)
+            self._clock_thread.start()
         self._answered = threading.Condition()
         self._latest_answer_ns: int | None = None
         if args.lockstep:
@@ -456,13 +458,29 @@ class BagPlayer:
         #: messages of the replayed topics skipped in damaged regions (None: unknown)
         self.messages_lost: int | None = 0
 
-    def _publish_clock(self) -> None:
+    def _tick_clock(self, hz: float) -> None:
+        """Publish ``/clock`` every ``1 / hz`` s of monotonic time until :meth:`close`.
+
+        Ticks are due on a fixed grid from the start, so a late tick does not shift the
+        next ones; ticks missed altogether (the process was not scheduled) are skipped.
+        """
         from rosgraph_msgs.msg import Clock
 
-        msg = Clock()
-        sec, nanosec = divmod(self.clock.now_ns(), 1_000_000_000)
-        msg.clock.sec, msg.clock.nanosec = sec, nanosec
-        self._clock_pub.publish(msg)
+        period, msg = 1.0 / hz, Clock()
+        due = time.monotonic()
+        while not self._clock_done.wait(max(0.0, due - time.monotonic())):
+            msg.clock.sec, msg.clock.nanosec = divmod(self.clock.now_ns(), 1_000_000_000)
+            self._clock_pub.publish(msg)
+            due += period
+            if due < time.monotonic():
+                due = time.monotonic() + period
+
+    def close(self) -> None:
+        """Stop the ``/clock`` ticks and destroy the node (before the context shuts down)."""
+        self._clock_done.set()
+        if self._clock_thread is not None:
+            self._clock_thread.join(timeout=5.0)
+        self.node.destroy_node()
 
     def _on_answer(self, msg: Any) -> None:
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
@@ -622,7 +640,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 with Spinner([player.node], stop):
                     player.play()
             finally:
-                player.node.destroy_node()
+                player.close()
     except HppfError as err:
         return refuse("bag_player", err)
     return 0
