@@ -52,6 +52,8 @@ SHUTDOWN_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 POLL_S = 0.05
 #: Longest wait for the executor's last callback when stopping it [s].
 EXECUTOR_STOP_TIMEOUT_S = 5.0
+#: The executor thread's longest wait [s] before it looks whether it should stop.
+SPIN_WAKE_S = 0.25
 
 
 #: Exit status of a run refused because of the user's input.
@@ -181,12 +183,16 @@ class Spinner:
         self.executor = SingleThreadedExecutor()
         for node in nodes:
             self.executor.add_node(node)
+        self._leaving = threading.Event()
         self._thread = threading.Thread(target=self._spin, name="hppf_executor", daemon=True)
 
     def _spin(self) -> None:
         name_native_thread("hppf_executor")
         try:
-            self.executor.spin()
+            # Not executor.spin(): leaving has to stop this loop before the executor is shut
+            # down (see __exit__); the timeout bounds how long a missed wake can delay that.
+            while not self._leaving.is_set() and self.executor.context.ok():
+                self.executor.spin_once(timeout_sec=SPIN_WAKE_S)
         except BaseException as err:  # noqa: BLE001 - handed to the main thread
             self._error = err
             self._stop.request(f"executor failed: {type(err).__name__}")
@@ -200,8 +206,16 @@ class Spinner:
         return self
 
     def __exit__(self, *_exc: object) -> None:
-        self.executor.shutdown(timeout_sec=EXECUTOR_STOP_TIMEOUT_S)
+        # The spinning thread leaves its loop first, and only then is the executor shut
+        # down: rclpy's shutdown() destroys the executor's guard condition, which blocks
+        # (in C, where no signal reaches the main thread) for as long as another thread's
+        # wait set holds it (ros2/rclpy#968); a bag_player hung there for 20 min after its
+        # node was killed, deaf to SIGINT and SIGTERM.
+        self._leaving.set()
+        self.executor.wake()
         self._thread.join(timeout=EXECUTOR_STOP_TIMEOUT_S)
+        if not self._thread.is_alive():
+            self.executor.shutdown(timeout_sec=EXECUTOR_STOP_TIMEOUT_S)
         if self._error is not None:
             raise self._error
 
