@@ -12,17 +12,18 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""``inputs.image_from_cdr`` reads rclpy's own serialized Images as rclpy deserialises them."""
+"""``inputs.image_from_cdr`` reads rclpy's own serialized Images as rclpy deserialises them;
+``inputs.CameraInfoCache`` deserialises a CameraInfo only when its calibration changes."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
-from sensor_msgs.msg import Image
+from sensor_msgs.msg import CameraInfo, Image
 
-from hppf_ros.data.messages import MessageError, image_to_array
-from hppf_ros.ros.inputs import image_from_cdr
+from hppf_ros.data.messages import MessageError, camera_from_info_message, image_to_array
+from hppf_ros.ros.inputs import CameraInfoCache, image_from_cdr
 
 
 def _image(rng: np.random.Generator, encoding: str, height: int, width: int, channels: int,
@@ -64,3 +65,36 @@ def test_a_cut_serialized_image_names_the_field():
         image_from_cdr(buffer[:30], "/C1/image_raw")
     with pytest.raises(MessageError, match="no CDR encapsulation header"):
         image_from_cdr(b"\x00", "/C1/image_raw")
+
+
+def _info(sec: int, frame_id: str, fx: float) -> bytes:
+    msg = CameraInfo()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, 250_000_000
+    msg.header.frame_id = frame_id
+    msg.width, msg.height, msg.distortion_model = 656, 490, "plumb_bob"
+    msg.d = [0.01, -0.02, 0.0, 0.0, 0.0]
+    msg.k = [fx, 0.0, 328.0, 0.0, fx, 245.0, 0.0, 0.0, 1.0]
+    msg.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    msg.p = [fx, 0.0, 328.0, 0.0, 0.0, fx, 245.0, 0.0, 0.0, 0.0, 1.0, 0.0]
+    return serialize_message(msg)
+
+
+def test_camera_info_is_deserialised_only_when_its_calibration_changes():
+    cache = CameraInfoCache(lambda b: deserialize_message(b, CameraInfo))
+    first = cache.read(_info(100, "C1_optical_frame", 765.0), "/C1/camera_info")
+    later = [cache.read(_info(100 + k, "C1_optical_frame", 765.0), "/C1/camera_info")
+             for k in range(1, 4)]
+    # every stamp is the message's own; the calibration is the first message's object
+    assert [s for s, _ in [first, *later]] == [(100 + k) * 10**9 + 250_000_000
+                                              for k in range(4)]
+    assert all(m is first[1] for _, m in later) and cache.deserialised == 1
+    R, t = np.eye(3), np.zeros(3)
+    assert camera_from_info_message(first[1], "t", "C1", R, t).K[0, 0] == 765.0
+    # a new focal length, then another frame id (the fields after it move): read anew
+    _, changed = cache.read(_info(104, "C1_optical_frame", 800.0), "/C1/camera_info")
+    assert cache.deserialised == 2
+    assert camera_from_info_message(changed, "t", "C1", R, t).K[0, 0] == 800.0
+    _, moved = cache.read(_info(105, "cam", 800.0), "/C1/camera_info")
+    assert cache.deserialised == 3 and moved.header.frame_id == "cam"
+    with pytest.raises(MessageError, match=r"/C1/camera_info: field 'header.frame_id'"):
+        cache.read(_info(106, "cam", 800.0)[:14], "/C1/camera_info")

@@ -37,7 +37,7 @@ from __future__ import annotations
 import dataclasses
 import re
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -356,6 +356,41 @@ def image_from_cdr(buffer: bytes, topic: str) -> CdrImage:
     is_bigendian = r.u8("is_bigendian")
     step = r.u32("step")
     return CdrImage(header, height, width, encoding, is_bigendian, step, r.octets("data"))
+
+
+class CameraInfoCache:
+    """One topic's CameraInfo read from its CDR bytes, deserialised only when it changes.
+
+    A camera's calibration is the same in every message but for the header, and rclpy's
+    deserialisation of a CameraInfo costs ~0.5 ms of Python (its arrays become numpy
+    arrays) on the executor thread that the tracker needs the GIL from: 80 times a second
+    for four cameras at 20 Hz. So the header is read here, the rest of the bytes compared
+    with the last message's, and while they are equal the message deserialised then stands
+    for this one. Its ``header`` is that message's: the caller takes the stamp :meth:`read`
+    returns (nothing downstream reads a CameraInfo's header).
+    """
+
+    def __init__(self, deserialize: Callable[[bytes], Any]) -> None:
+        self._deserialize = deserialize
+        self._key: tuple[str, bytes] | None = None
+        self._msg: Any = None
+        #: messages deserialised (the others reused the last one)
+        self.deserialised = 0
+
+    def read(self, buffer: bytes, topic: str) -> tuple[int, Any]:
+        """``(header stamp [ns], message)``; ``MessageError`` if the bytes are cut short."""
+        r = _CdrReader(buffer, topic)
+        sec, nanosec = r.u32("header.stamp.sec", signed=True), r.u32("header.stamp.nanosec")
+        key = (r.string("header.frame_id"), bytes(buffer[r.pos:]))
+        if key != self._key:
+            try:
+                msg = self._deserialize(buffer)
+            except Exception as err:  # noqa: BLE001 - rclpy raises several types
+                raise MessageError(topic, "data", f"serialized message is no CameraInfo "
+                                   f"({type(err).__name__}: {err})") from err
+            self._msg, self._key = msg, key
+            self.deserialised += 1
+        return sec * 1_000_000_000 + nanosec, self._msg
 
 
 # ---------------------------------------------------------------------- the TF tree

@@ -106,6 +106,7 @@ from geometry_msgs.msg import PoseArray, TransformStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from visualization_msgs.msg import MarkerArray
 
@@ -130,6 +131,7 @@ from hppf_ros.ros.inputs import (
     BACKGROUND_QUIET_S,
     TRANSPORTS,
     BackgroundCollector,
+    CameraInfoCache,
     CameraInput,
     FrameAssembler,
     TransformTree,
@@ -239,6 +241,7 @@ class TrackerNode(Node):
         self._sequence: tuple[int, int] | None = None  # (first, last) set stamp [ns]
         self._last_message: dict[str, float] = {}
         self._overlay_pubs: dict[str, Any] = {}
+        self._info_caches: dict[int, CameraInfoCache] = {}  # by input index
         self._backgrounds: dict[str, BackgroundCollector] = {}
         self._backgrounds_waited = False
         self._first_set_s: float | None = None  # monotonic s: the first complete frame set
@@ -348,9 +351,13 @@ class TrackerNode(Node):
                     CompressedImage, cam.transport_topic(transport),
                     lambda m, i=2 * i: self._on_input(i, m),
                     qos.SENSOR_QOS, qos_overriding_options=overrides)
+            # serialized too: deserialised only when the calibration changes
+            self._info_caches[2 * i + 1] = CameraInfoCache(
+                lambda b: deserialize_message(b, CameraInfo))
             self.create_subscription(
-                CameraInfo, cam.info_topic, lambda m, i=2 * i + 1: self._on_input(i, m),
-                qos.SENSOR_QOS, qos_overriding_options=overrides)
+                CameraInfo, cam.info_topic,
+                lambda m, i=2 * i + 1: self._on_serialized_info(i, m),
+                qos.SENSOR_QOS, qos_overriding_options=overrides, raw=True)
             self.create_subscription(
                 TransformStamped, cam.extrinsics_topic,
                 lambda m, cam=cam: self._on_extrinsics(m, cam),
@@ -401,10 +408,11 @@ class TrackerNode(Node):
         first, last = self._sequence
         return stamp < last and (stamp <= first or stamp + JUMP_BACK_NS < last)
 
-    def _on_input(self, index: int, msg: Any) -> None:
+    def _on_input(self, index: int, msg: Any, stamp: int | None = None) -> None:
+        """Feed one input message to the synchroniser (``stamp``: its header's, if read)."""
         topic = self._input_topic(index)
         self._last_message[topic] = time.monotonic()
-        stamp = header_stamp_ns(msg)
+        stamp = header_stamp_ns(msg) if stamp is None else stamp
         if self._starts_sequence(stamp):
             self.log.info(f"{topic}: field 'header.stamp' went back to {stamp} ns, before "
                           f"the frame sets so far: a new sequence (sync reset, one "
@@ -431,6 +439,16 @@ class TrackerNode(Node):
             self._skip(error_kind(err), str(err))
             return
         self._on_input(index, msg)
+
+    def _on_serialized_info(self, index: int, buffer: bytes) -> None:
+        """A CameraInfo as CDR bytes: deserialised only when its calibration changed."""
+        try:
+            stamp, msg = self._info_caches[index].read(buffer, self._input_topic(index))
+        except MessageError as err:
+            self._last_message[self._input_topic(index)] = time.monotonic()
+            self._skip(error_kind(err), str(err))
+            return
+        self._on_input(index, msg, stamp)
 
     def _poll_sync(self) -> None:
         if self.sync is not None:
