@@ -68,9 +68,9 @@ def test_every_frame_set_is_tracked_with_no_dds_setup(bag, tmp_path):
     finally:
         player.stop()
         node.stop()
-    shipped = f"DDS: shipped profile {PROFILE} (no user profile set)"
-    assert shipped in node.output(), node.output()
-    assert shipped in player.output(), player.output()
+    tracker = dds.shipped_profile("tracker")
+    assert f"DDS: shipped profile {tracker} (no user profile set)" in node.output()
+    assert f"DDS: shipped profile {PROFILE} (no user profile set)" in player.output()
     report = re.search(r"(\d+) frame set\(s\) replayed, (\d+) lockstep timeout", player.output())
     assert report is not None, player.output()
     # 0.5 s at 20 frame sets per second; every one answered by the node's ~/joints
@@ -127,3 +127,18 @@ def test_the_users_configuration_wins(env, files, applied, line, tmp_path, monke
         assert dds.in_force(env) == line.removeprefix("DDS: ")
     else:
         assert env == before
+
+
+def test_the_tracker_takes_its_own_profile_over_one_a_parent_shipped(monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)
+    tracker = dds.shipped_profile("tracker")
+    # hppf demo's own recorder applied the image publishers' profile; its child node
+    env = {"FASTDDS_DEFAULT_PROFILES_FILE": str(PROFILE), "HPPF_DDS_SHIPPED_PROFILE": str(PROFILE)}
+    assert dds.configure_dds(env, role="tracker") == (f"DDS: shipped profile {tracker} "
+                                                      f"(no user profile set)")
+    assert env == {"FASTDDS_DEFAULT_PROFILES_FILE": str(tracker),
+                   "HPPF_DDS_SHIPPED_PROFILE": str(tracker)}
+    # the segments: 32 MB for image publishers, 8 MB for the tracker's own writers
+    sizes = [int(re.search(r"<segment_size>(\d+)</segment_size>", p.read_text())[1])
+             for p in (PROFILE, tracker)]
+    assert sizes == [32 * 2**20, 8 * 2**20]

@@ -22,7 +22,8 @@ shared-memory transport a segment large enough for four such images per frame se
 
 Fast DDS reads ``FASTDDS_DEFAULT_PROFILES_FILE`` when the process creates its first
 participant, so setting it in the process's own environment before ``rclpy.init`` is
-enough: nobody has to export anything. The user's own configuration always wins: any
+enough: nobody has to export anything. The tracker node takes a profile of its own with a
+smaller segment (:data:`PROFILE_FILES`). The user's own configuration always wins: any
 profile variable, a builtin-transport choice, a ``DEFAULT_FASTDDS_PROFILES.xml`` in the
 working directory (which Fast DDS loads by itself), or another RMW than Fast DDS leaves
 the environment as it is.
@@ -53,9 +54,19 @@ WORKING_DIRECTORY_PROFILES = ("DEFAULT_FASTDDS_PROFILES.xml", "DEFAULT_FASTRTPS_
 FAST_DDS_RMWS = ("rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
 
 
-def shipped_profile() -> Path:
-    """The Fast DDS profile installed with the package (32 MB shared-memory segment)."""
-    return Path(str(resources.files("hppf_ros") / "resources" / "fastdds_profile.xml"))
+#: The shipped profiles by the role of the process: ``images`` for the processes whose
+#: writers carry camera images (players, rigs, recorders: a 32 MB shared-memory segment,
+#: four 656x490 images per frame set with room for bursts such as the background frames),
+#: ``tracker`` for the tracker node, whose writers carry small messages and, only while
+#: someone subscribes, one overlay image per camera (8 MB). A process's own segment is
+#: resident in full from its start (``RssShmem``): the node's at 32 MB was ~24 MB of its
+#: peak memory it did not use.
+PROFILE_FILES = {"images": "fastdds_profile.xml", "tracker": "fastdds_profile_tracker.xml"}
+
+
+def shipped_profile(role: str = "images") -> Path:
+    """The Fast DDS profile installed with the package for ``role`` (``PROFILE_FILES``)."""
+    return Path(str(resources.files("hppf_ros") / "resources" / PROFILE_FILES[role]))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,15 +100,22 @@ def choose_dds(env: Mapping[str, str], cwd: Path, profile: Path) -> DdsChoice:
                      f"DDS: shipped profile {profile} (no user profile set)")
 
 
-def configure_dds(env: MutableMapping[str, str] | None = None) -> str:
+def configure_dds(env: MutableMapping[str, str] | None = None, role: str = "images") -> str:
     """Apply the shipped profile to ``env`` (default: this process's) unless the user set one.
 
-    Call before ``rclpy.init`` (Fast DDS reads the variable when the first participant is
-    created). Returns the one line that says which configuration is in force, for the
-    caller to log.
+    ``role`` picks the profile (``PROFILE_FILES``); a shipped profile inherited from a
+    parent process is the parent's choice, not the user's, so it is replaced by this
+    process's own. Call before ``rclpy.init`` (Fast DDS reads the variable when the first
+    participant is created). Returns the one line that says which configuration is in
+    force, for the caller to log.
     """
     target = os.environ if env is None else env
-    choice = choose_dds(target, Path.cwd(), shipped_profile())
+    profile = shipped_profile(role)
+    inherited = target.get(SHIPPED_MARK)
+    if inherited and target.get(PROFILE_VARIABLE) == inherited \
+            and Path(inherited).parent == profile.parent:
+        del target[PROFILE_VARIABLE], target[SHIPPED_MARK]
+    choice = choose_dds(target, Path.cwd(), profile)
     target.update(choice.set_variables)
     return choice.description
 

@@ -221,8 +221,11 @@ class Spinner:
 
 
 @contextlib.contextmanager
-def ros_session(args: Sequence[str]) -> Iterator[ShutdownRequest]:
+def ros_session(args: Sequence[str], dds_role: str = "images") -> Iterator[ShutdownRequest]:
     """``rclpy.init(args)`` with this module's signal handling instead of rclpy's.
+
+    ``dds_role``: which shipped Fast DDS profile applies (``hppf_ros.ros.dds.PROFILE_FILES``)
+    when the user set none.
 
     Yields the :class:`ShutdownRequest`; raises :class:`RosArgumentsError` when rcl refuses
     ``args``. On leaving, shuts the context down (after the
@@ -236,7 +239,7 @@ def ros_session(args: Sequence[str]) -> Iterator[ShutdownRequest]:
 
     stop = ShutdownRequest().install()
     try:
-        stop.dds = configure_dds()  # before rclpy.init: Fast DDS reads it then
+        stop.dds = configure_dds(role=dds_role)  # before rclpy.init: Fast DDS reads it then
         with _ros_arguments():
             rclpy.init(args=list(args), signal_handler_options=SignalHandlerOptions.NO)
         try:

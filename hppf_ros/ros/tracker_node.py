@@ -812,7 +812,7 @@ def main(argv: list[str] | None = None) -> int:
     from hppf_ros.ros.shutdown import Spinner, refuse, ros_session
 
     try:
-        with ros_session(sys.argv if argv is None else argv) as stop:
+        with ros_session(sys.argv if argv is None else argv, dds_role="tracker") as stop:
             try:
                 node = TrackerNode()
             except (ValueError, ParameterException) as err:  # a parameter's value or type
