@@ -105,6 +105,7 @@ hppf_tracker:
       global_samples_along: 8
       global_samples_across: 4
       dtype: float32
+      facing_weight: 0.0
     # --- node-only parameters (tracker_node; hppf_ros.ros.params), not part of the core config
     cameras: []                 # namespaces (C1) or image topics (/camera1/color/image_raw); [] = every /<cam>/image_raw seen within the first second
     world_frame: world

@@ -426,6 +426,9 @@ class LikelihoodConfig:
     grown by this fraction of its size each way. ``global_samples_along`` /
     ``global_samples_across``: the per-part sample grid of the global term's area
     integrals. ``dtype``: ``float32`` (fast) or ``float64`` for the geometry and maps.
+    ``facing_weight``: weight of the front/back term (``hppf_ros.likelihood.facing``: the
+    colours under the head's front and back against those at the initial pose) added to
+    the global likelihood; 0 leaves it out.
     """
 
     sharpness: float = _leaf(
@@ -451,6 +454,9 @@ class LikelihoodConfig:
     global_samples_across: int = _leaf(
         4, "Global term: area samples per part across its axis.", low=1, high=1000)
     dtype: str = _leaf("float32", "Float type of the geometry and maps.", choices=DTYPES)
+    facing_weight: float = _leaf(
+        0.0, "Weight of the front/back head-colour term in the global likelihood; 0 = off.",
+        low=0.0, high=100.0)
 
 
 @dataclasses.dataclass

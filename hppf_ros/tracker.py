@@ -65,7 +65,7 @@ from hppf_ros.filters.counting import CountingLikelihood
 from hppf_ros.filters.protocols import ALL_PARTS, FILTER_STAGES, Evaluations, Refined
 from hppf_ros.frame import FrameSet
 from hppf_ros.joints import N_JOINTS
-from hppf_ros.likelihood import BodyLikelihood
+from hppf_ros.likelihood.facing import make_body_likelihood
 from hppf_ros.model.fit import fit_pose, fit_shape
 from hppf_ros.model.kinematics import joint_positions
 from hppf_ros.model.params import N_PARAMS, check_params
@@ -195,8 +195,9 @@ class Tracker:
         if not self.camera_names:
             raise TrackerError(f"frame set {frame_set.stamp_ns}: no camera views")
         self._observers(frame_set)
-        self.likelihood = BodyLikelihood(shape, [v.camera for v in frame_set.views],
-                                         self.config.likelihood, self.config.model)
+        self.likelihood = make_body_likelihood(shape, [v.camera for v in frame_set.views],
+                                               self.config.likelihood, self.config.model,
+                                               self.config.observe)
         obs_start = time.perf_counter()
         self._observations = (observe_frame_set(frame_set, self.observers)
                               if observations is None else list(observations))
