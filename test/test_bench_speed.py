@@ -20,11 +20,14 @@ Timings are printed, never asserted (they depend on the machine and its load).
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
-from hppf_ros.bench import report, speed
+from hppf_ros.bench import machine, report, speed
 from hppf_ros.bench.run import open_sequence, track, tracking_frames
 from hppf_ros.cli import main
 from hppf_ros.config import FilterConfig, TrackerConfig
@@ -140,3 +143,17 @@ def test_cli_rejects_bad_lists(capsys):
         main(["bench", "speed", "--particles", "100,x"])
     assert "comma-separated integers" in capsys.readouterr().err
     assert main(["bench", "speed", "--algorithm", "pf", "--frames", "1"]) == 2
+
+
+def test_peak_rss_is_the_processs_own_not_its_parents():
+    # the parent holds 400 MB more; a child's ru_maxrss would carry it over its exec
+    ballast = np.ones(400 * 2**20 // 8)
+    code = "from hppf_ros.bench.machine import peak_rss_mb; print(peak_rss_mb())"
+    child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True)
+    own = machine.peak_rss_mb()
+    assert own >= 400 * ballast[-1] and machine.peak_rss_mb(os.getpid()) >= own
+    assert 5 < float(child.stdout) < 200
+    done = subprocess.Popen([sys.executable, "-c", "pass"])
+    done.wait()     # reaped: its /proc entry is gone
+    assert machine.peak_rss_mb(done.pid) is None

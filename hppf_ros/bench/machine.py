@@ -71,8 +71,23 @@ def blas_info() -> list[dict[str, Any]]:
     return [{k: pool.get(k) for k in keep if k in pool} for pool in threadpool_info()]
 
 
-def peak_rss_mb() -> float:
-    """Peak resident set size of this process so far, in MB (``ru_maxrss`` is KiB on Linux)."""
+def peak_rss_mb(pid: int | None = None) -> float | None:
+    """Peak resident set size of process ``pid`` (default: this one) so far, in MB.
+
+    Linux's ``VmHWM`` (``/proc/<pid>/status``), the peak of the process's own memory map:
+    ``ru_maxrss`` is not that, it keeps the peak of the map a process had before its
+    ``exec``, so a benchmark child started from a large parent (a pytest worker holding
+    ~550 MB) reported the parent's size. None once ``pid`` is gone; ``ru_maxrss`` where there
+    is no ``/proc`` (this process only).
+    """
+    try:
+        for line in Path(f"/proc/{pid or 'self'}/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return round(int(line.split()[1]) / 1024.0, 1)
+    except OSError:
+        pass
+    if pid is not None:
+        return None
     kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     scale = 1.0 / (1024.0 * 1024.0) if sys.platform == "darwin" else 1.0 / 1024.0
     return round(kib * scale, 1)

@@ -36,7 +36,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from hppf_ros.bench.machine import machine_info
+from hppf_ros.bench.machine import machine_info, peak_rss_mb
 
 #: A live replay starts this long after the node (its start-up and warm-up are done) [s].
 LIVE_START_S = 6.0
@@ -48,17 +48,6 @@ CLOCK_HZ = 200.0
 #: The live replay's sequence: issue 14's case, a 16 s walk (``hppf bench accuracy``'s
 #: ``walking-long``, 333 frame sets at 20 per second) played once at rate 1.
 LIVE_SEQUENCE = "walking-long"
-
-
-def _peak_rss_mb(pid: int) -> float | None:
-    """``VmHWM`` of a running process [MB] (None once it is gone)."""
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return round(int(line.split()[1]) / 1024.0, 1)
-    except OSError:
-        return None
-    return None
 
 
 def thread_cpu_s(pid: int) -> dict[str, float]:
@@ -169,7 +158,7 @@ def node_run(bag: Path, params: Path, cameras: list[str], stamps: list[int],
             live["replay_s"] = round(time.monotonic() - start, 2)
             live["node_cpu_s"] = _cpu_delta(cpu_before, thread_cpu_s(node.pid))
         time.sleep(1.5)  # the node's last steps and a /diagnostics after them
-        rss = _peak_rss_mb(node.pid)
+        rss = peak_rss_mb(node.pid)
         diag = dict(listener.last)
         number = listener.number
     finally:

@@ -16,10 +16,11 @@
 
 Each configuration (particles x cameras x algorithm) tracks the default synthetic sequence
 (``cmu_07_01_walk``, four 656x490 cameras) in a **fresh subprocess**, so that its peak
-resident memory (``ru_maxrss``) is its own and no configuration inherits another's warm
-caches. Per configuration: median and 95th percentile of the per-frame time, total and per
-stage (observation, motion, likelihood, resampling, estimate), likelihood evaluations per
-second and peak RSS. The first tracked frame is left out of the statistics when at least
+resident memory (``VmHWM``: ``machine.peak_rss_mb``) is its own and no configuration
+inherits another's warm caches. Per configuration: median and 95th percentile of the
+per-frame time, total and per stage (observation, motion, likelihood, resampling,
+estimate), likelihood evaluations per second and peak RSS. The first tracked frame is left
+out of the statistics when at least
 three are tracked (one-off allocations and caches warm up there).
 
 Baseline, measured in the same run: the paper's own unoptimised program (65 ms per
