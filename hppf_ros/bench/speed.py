@@ -20,8 +20,8 @@ resident memory (``VmHWM``: ``machine.peak_rss_mb``) is its own and no configura
 inherits another's warm caches. Per configuration: median and 95th percentile of the
 per-frame time, total and per stage (observation, motion, likelihood, resampling,
 estimate), likelihood evaluations per second and peak RSS. The first tracked frame is left
-out of the statistics when at least
-three are tracked (one-off allocations and caches warm up there).
+out of the statistics when at least three are tracked (one-off allocations and caches warm
+up there).
 
 Baseline, measured in the same run: the paper's own unoptimised program (65 ms per
 particle per frame with four views on a 2.4 GHz Pentium 4, 13 s per frame at 200
