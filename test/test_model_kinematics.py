@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from hppf_ros.joints import BONES, JOINT_INDEX, JOINT_NAMES
+from hppf_ros.likelihood.jit import HAVE_NUMBA
 from hppf_ros.model.kinematics import canonical_params, forward_kinematics, joint_positions
 from hppf_ros.model.params import HIGH, LOW, PARAM_INDEX, fraction_inside
 from hppf_ros.model.shape import PART_INDEX, BodyShape
@@ -112,6 +113,24 @@ def test_batching_dtype_and_leading_shape():
     assert np.allclose(grid.joints.reshape(12, 15, 3), full.joints)
     single = forward_kinematics(p[5], SHAPE)
     assert single.joints.shape == (15, 3) and np.allclose(single.joints, full.joints[5])
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("n", [1, 17, 300])
+def test_compiled_and_numpy_kinematics_are_bit_identical(dtype, n):
+    # n matters: NumPy's stacked matrix-vector product (the shoulders) is one BLAS call
+    # whose rounding depends on a row's position in the batch.
+    rng = np.random.default_rng(n)
+    p = random_params(rng, n, spread=1.5).astype(dtype)
+    p[0, 5] = np.nan   # a broken particle stays broken, the same way
+    fast = forward_kinematics(p, SHAPE, use_numba=True)
+    ref = forward_kinematics(p, SHAPE, use_numba=False)
+    for got, want in ((fast.rotations, ref.rotations), (fast.origins, ref.origins),
+                      (fast.joints, ref.joints)):
+        assert got.dtype == want.dtype == dtype
+        np.testing.assert_array_equal(got, want)
+    assert np.isnan(fast.joints[0]).any() and np.isfinite(fast.joints[1:]).all()
 
 
 def test_canonical_params_keeps_the_body_and_comes_back_in_range():

@@ -61,6 +61,29 @@ CHUNKS_PER_THREAD = 4
 PARALLEL_MIN_PARTICLES = 64
 
 
+if HAVE_NUMBA:
+    from numba.core import types as _types
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def fma(typingctx: Any, a: Any, b: Any, c: Any) -> Any:  # pragma: no cover - numba typing
+        """``a * b + c`` rounded once (the hardware's fused multiply-add), for compiled code.
+
+        What OpenBLAS's kernels compute: NumPy's ``@`` of small float matrices goes through
+        BLAS, whose products are FMA chains, so a compiled loop that must give NumPy's
+        numbers bit for bit uses this instead of ``a * b + c`` (two roundings).
+        """
+        if not (isinstance(a, _types.Float) and a == b == c):
+            return None
+
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            return builder.fma(*args)
+
+        return a(a, b, c), codegen
+else:  # pragma: no cover - depends on the environment
+    fma = None
+
+
 def compile_loops(func: Callable[..., Any]) -> Callable[..., Any] | None:
     """``func`` compiled by numba (no Python objects, GIL released), None without numba."""
     return numba.njit(cache=True, nogil=True)(func) if HAVE_NUMBA else None

@@ -125,15 +125,32 @@ def _limb(parent: np.ndarray, proximal: np.ndarray, p: np.ndarray, side: str,
     return upper, lower, middle, end
 
 
-def forward_kinematics(params: np.ndarray, shape: BodyShape) -> BodyPose:
+def forward_kinematics(params: np.ndarray, shape: BodyShape,
+                       use_numba: bool | None = None) -> BodyPose:
     """Part frames and joints of ``(..., 24)`` parameters; float32 in gives float32 out.
 
     Batched over the leading axes (no loop over particles): the hot path of every
-    likelihood evaluation.
+    likelihood evaluation. ``use_numba`` (None: when installed): one compiled pass
+    (:func:`_fk_loops`) instead of the NumPy path's ~150 small array operations, most of
+    them stacked 3x3 products that NumPy hands to BLAS one matrix at a time; the same
+    numbers bit for bit on this machine (``test_model_kinematics`` compares both paths).
     """
     params = check_params(params)
     lead = params.shape[:-1]
     p = params.reshape(-1, params.shape[-1])
+    if use_compiled(use_numba, "forward_kinematics") and p.dtype in (np.float32, np.float64):
+        pose = _fk_compiled(p, shape)
+    else:
+        pose = _fk_numpy(p, shape)
+    return BodyPose(
+        rotations=pose.rotations.reshape(lead + (N_PARTS, 3, 3)),
+        origins=pose.origins.reshape(lead + (N_PARTS, 3)),
+        joints=pose.joints.reshape(lead + (N_JOINTS, 3)),
+    )
+
+
+def _fk_numpy(p: np.ndarray, shape: BodyShape) -> BodyPose:
+    """:func:`forward_kinematics` of ``(n, 24)`` parameters in NumPy (the reference path)."""
     dt = p.dtype
     n = p.shape[0]
     L = shape.lengths.astype(dt)
@@ -178,11 +195,160 @@ def forward_kinematics(params: np.ndarray, shape: BodyShape) -> BodyPose:
             for name, point in zip(joint_names, (prox, middle, end), strict=True):
                 joints[:, JOINT_INDEX[f"{side}_{name}"]] = point
 
-    return BodyPose(
-        rotations=rotations.reshape(lead + (N_PARTS, 3, 3)),
-        origins=origins.reshape(lead + (N_PARTS, 3)),
-        joints=joints.reshape(lead + (N_JOINTS, 3)),
-    )
+    return BodyPose(rotations=rotations, origins=origins, joints=joints)
+
+
+_LIMB_ANGLES = {"arm": ("shoulder_flexion", "shoulder_abduction", "shoulder_twist",
+                        "elbow_flexion"),
+                "leg": ("hip_flexion", "hip_abduction", "hip_twist", "knee_flexion")}
+_LIMB_PARTS = {"arm": ("upper_arm", "lower_arm", ("shoulder", "elbow", "wrist")),
+               "leg": ("thigh", "shin", ("hip", "knee", "ankle"))}
+#: Limbs in the order of :func:`_fk_loops`' table (left arm, left leg, right arm, right leg).
+_LIMBS = tuple((side, kind) for side in ("left", "right") for kind in ("arm", "leg"))
+#: Per limb: part upper, part lower, joints proximal, middle, end, parent (0 torso, 1 body).
+_LIMB_TABLE = np.array([
+    [PART_INDEX[f"{side}_{_LIMB_PARTS[kind][0]}"], PART_INDEX[f"{side}_{_LIMB_PARTS[kind][1]}"],
+     *(JOINT_INDEX[f"{side}_{j}"] for j in _LIMB_PARTS[kind][2]), 0 if kind == "arm" else 1]
+    for side, kind in _LIMBS], dtype=np.int64)
+_TRUNK_INDEX = np.array([PART_INDEX["torso"], PART_INDEX["head"], JOINT_INDEX["pelvis"],
+                         JOINT_INDEX["thorax"], JOINT_INDEX["head"]], dtype=np.int64)
+
+
+def _fk_angles(p: np.ndarray) -> np.ndarray:
+    """``(n, 22)`` the angles the NumPy path turns its elementary rotations by, in its order.
+
+    Yaw, azimuth, tilt, -azimuth, neck flexion, -neck lateral, then per limb of ``_LIMBS``
+    -flexion, s abduction, -s twist and the hinge (negated for the elbow): the same
+    arguments as :func:`_fk_numpy`'s, so ``np.cos``/``np.sin`` of them are its values.
+    """
+    cols = [_col(p, "body_yaw"), _col(p, "spine_azimuth"), _col(p, "spine_tilt"),
+            -_col(p, "spine_azimuth"), _col(p, "neck_flexion"), -_col(p, "neck_lateral")]
+    for side, kind in _LIMBS:
+        s = 1.0 if side == "left" else -1.0
+        flex, abd, twist, hinge = (_col(p, f"{side}_{n}") for n in _LIMB_ANGLES[kind])
+        cols += [-flex, s * abd, -s * twist, (-1.0 if kind == "arm" else 1.0) * hinge]
+    return np.stack(cols, axis=1)
+
+
+def _fk_compiled(p: np.ndarray, shape: BodyShape) -> BodyPose:
+    """:func:`forward_kinematics` of ``(n, 24)`` float parameters by :func:`_fk_loops`."""
+    dt = p.dtype
+    n = p.shape[0]
+    angles = _fk_angles(p)
+    L = shape.lengths.astype(dt)
+    sh = shape.shoulder_offset.astype(dt)
+    hip = dt.type(shape.hip_half_width)
+    # The NumPy path's scalars, computed as it does: torso, neck, head reach, then the
+    # signed hip half width per side.
+    consts = np.array([L[PART_INDEX["torso"]], dt.type(shape.neck_length),
+                       L[PART_INDEX["head"]] + dt.type(shape.crown_length),
+                       1.0 * hip, -1.0 * hip], dtype=dt)
+    rotations = np.empty((n, N_PARTS, 3, 3), dtype=dt)
+    origins = np.empty((n, N_PARTS, 3), dtype=dt)
+    joints = np.empty((n, N_JOINTS, 3), dtype=dt)
+    pelvis, cos, sin = np.ascontiguousarray(p[:, 0:3]), np.cos(angles), np.sin(angles)
+    shoulders = np.empty((2, n, 3), dt)
+    args = (L, consts, _LIMB_TABLE, _TRUNK_INDEX, np.zeros(1, dt), rotations, origins, joints)
+    _FK_KERNEL(pelvis, cos, sin, shoulders, 0, *args)
+    # The shoulders as the NumPy path computes them: its stacked matrix-vector product is
+    # one BLAS gemv over all particles, whose rounding depends on the row's position.
+    torso = np.ascontiguousarray(rotations[:, PART_INDEX["torso"]])
+    thorax = joints[:, JOINT_INDEX["thorax"]]
+    for i, s in enumerate((1.0, -1.0)):
+        shoulders[i] = thorax + torso @ (sh * np.array([1.0, s, 1.0], dtype=dt))
+    _FK_KERNEL(pelvis, cos, sin, shoulders, 1, *args)
+    return BodyPose(rotations=rotations, origins=origins, joints=joints)
+
+
+def _rot_into(out: np.ndarray, axis: int, c: float, s: float, zero: float) -> None:
+    """:func:`_rotation` of one angle (its cosine and sine) into ``out (3, 3)``."""
+    out[:, :] = zero
+    i, j = (1, 2) if axis == 0 else ((2, 0) if axis == 1 else (0, 1))
+    out[axis, axis] = zero + 1
+    out[i, i] = c
+    out[j, j] = c
+    out[i, j] = -s
+    out[j, i] = s
+
+
+def _matmul_into(out: np.ndarray, a: np.ndarray, b: np.ndarray) -> None:
+    """``out = a @ b`` of 3x3 matrices as BLAS computes it: ``fma`` chains over k = 0, 1, 2."""
+    for r in range(3):
+        for c in range(3):
+            out[r, c] = fma(a[r, 2], b[2, c], fma(a[r, 1], b[1, c], a[r, 0] * b[0, c]))
+
+
+def _chain(out: np.ndarray, tmp: np.ndarray, rot: np.ndarray, parent: np.ndarray,
+           cos: np.ndarray, sin: np.ndarray, first: int, axes: tuple, zero: float) -> None:
+    """``out = parent @ R(axes[0]) @ R(axes[1]) ...`` (left to right, as NumPy's ``@``)."""
+    src = parent
+    for k in range(len(axes)):
+        _rot_into(rot, axes[k], cos[first + k], sin[first + k], zero)
+        dst = out if (len(axes) - k) % 2 == 1 else tmp
+        _matmul_into(dst, src, rot)
+        src = dst
+
+
+def _fk_loops(pelvis: np.ndarray, cos: np.ndarray, sin: np.ndarray, shoulders: np.ndarray,
+              stage: int, lengths: np.ndarray, consts: np.ndarray, limbs: np.ndarray,
+              trunk: np.ndarray, zeros: np.ndarray, rotations: np.ndarray,
+              origins: np.ndarray, joints: np.ndarray) -> None:
+    """The compiled form of :func:`_fk_numpy`, one particle at a time, in two stages.
+
+    Stage 0: the torso and head frames and the trunk's joints; stage 1: the limbs, from
+    ``shoulders (2, n, 3)`` (left, right) that :func:`_fk_compiled` computes in between.
+    Every value is the NumPy path's, in its dtype and order: its elementary rotations from
+    the same cosines and sines (:func:`_fk_angles`), its 3x3 products as BLAS's fma chains
+    (:func:`_matmul_into`), its vector sums as separate multiplies and adds.
+    """
+    zero = zeros[0]
+    dt = zeros.dtype
+    body = np.empty((3, 3), dt)
+    torso = np.empty((3, 3), dt)
+    head = np.empty((3, 3), dt)
+    upper = np.empty((3, 3), dt)
+    lower = np.empty((3, 3), dt)
+    tmp = np.empty((3, 3), dt)
+    rot = np.empty((3, 3), dt)
+    flip = np.empty((3, 3), dt)
+    _rot_into(flip, 0, zero - 1, zero, zero)     # diag(1, -1, -1)
+    for n in range(pelvis.shape[0]):
+        cs, sn = cos[n], sin[n]
+        _rot_into(body, 2, cs[0], sn[0], zero)
+        if stage == 0:
+            _chain(torso, tmp, rot, body, cs, sn, 1, (2, 1, 2), zero)
+            _chain(head, tmp, rot, torso, cs, sn, 4, (1, 0), zero)
+            rotations[n, trunk[0]] = torso
+            rotations[n, trunk[1]] = head
+            for k in range(3):
+                pk = pelvis[n, k]
+                thorax = pk + consts[0] * torso[k, 2]
+                base = thorax + consts[1] * head[k, 2]
+                origins[n, trunk[0], k] = pk
+                origins[n, trunk[1], k] = base
+                joints[n, trunk[2], k] = pk
+                joints[n, trunk[3], k] = thorax
+                joints[n, trunk[4], k] = base + consts[2] * head[k, 2]
+            continue
+        torso[:, :] = rotations[n, trunk[0]]
+        for m in range(limbs.shape[0]):
+            ku, kl, jp, jm, je = limbs[m, 0], limbs[m, 1], limbs[m, 2], limbs[m, 3], limbs[m, 4]
+            parent = torso if limbs[m, 5] == 0 else body
+            _chain(upper, tmp, rot, parent, cs, sn, 6 + 4 * m, (1, 0, 2), zero)
+            _chain(lower, tmp, rot, upper, cs, sn, 9 + 4 * m, (1,), zero)
+            _matmul_into(rotations[n, ku], upper, flip)
+            _matmul_into(rotations[n, kl], lower, flip)
+            for k in range(3):
+                if limbs[m, 5] == 0:
+                    prox = shoulders[m // 2, n, k]
+                else:                         # hip: pelvis + (s hip) body[:, 1]
+                    prox = pelvis[n, k] + consts[3 + m // 2] * body[k, 1]
+                middle = prox - lengths[ku] * upper[k, 2]
+                origins[n, ku, k] = prox
+                origins[n, kl, k] = middle
+                joints[n, jp, k] = prox
+                joints[n, jm, k] = middle
+                joints[n, je, k] = middle - lengths[kl] * lower[k, 2]
 
 
 def joint_positions(params: np.ndarray, shape: BodyShape) -> np.ndarray:
@@ -249,3 +415,16 @@ def canonical_params(params: np.ndarray) -> np.ndarray:
                    np.stack([f + np.pi, np.pi - a, t + np.pi, h], axis=-1),
                    np.stack([f + np.pi, np.pi - a, t, -h], axis=-1))
     return p.reshape(lead + (p.shape[1],))
+
+
+# Imported last: ``hppf_ros.likelihood``, whose ``jit`` module holds the compilation
+# helpers, imports this module (``BodyPose``, ``forward_kinematics``, defined above).
+from hppf_ros.likelihood.jit import HAVE_NUMBA, compile_loops, fma, use_compiled  # noqa: E402
+
+if HAVE_NUMBA:
+    from hppf_ros.likelihood.jit import numba
+
+    _rot_into = numba.njit(cache=True, inline="always")(_rot_into)
+    _matmul_into = numba.njit(cache=True, inline="always")(_matmul_into)
+    _chain = numba.njit(cache=True)(_chain)
+_FK_KERNEL = compile_loops(_fk_loops)
