@@ -47,7 +47,7 @@ from hppf_ros.camera import Camera
 from hppf_ros.camera.model import project_all
 from hppf_ros.config import LikelihoodConfig, ModelConfig
 from hppf_ros.errors import HppfError
-from hppf_ros.likelihood import alignment, interior
+from hppf_ros.likelihood import alignment, interior, placement
 from hppf_ros.likelihood.footprint import Footprints, footprints
 from hppf_ros.likelihood.occlusion import covered_points_last
 from hppf_ros.likelihood.parts import (
@@ -448,8 +448,15 @@ class BodyLikelihood:
         """World and image measurement points of parts ``ids`` in every camera.
 
         ``ring`` False: the interior points only (``uv``, ``valid`` of ``n_interior``
-        points, no ring), all that the silhouette and colour cues read.
+        points, no ring), all that the silhouette and colour cues read; placed and
+        projected in one compiled pass (:mod:`~hppf_ros.likelihood.placement`) when it
+        covers the cameras.
         """
+        if not ring:
+            placed = placement.place_and_project(geo.pose.rotations, geo.pose.origins,
+                                                 self._local, ids, self.n_interior, self._cams)
+            if placed is not None:
+                return _Points(uv=placed[0], valid=placed[1], ring=(), ring_normals=())
         rot = geo.pose.rotations[:, ids]                    # (P, K, 3, 3)
         org = geo.pose.origins[:, ids]                      # (P, K, 3)
         local = self._local[ids]                            # (K, 3, N)
