@@ -53,6 +53,11 @@ detected stature; for evaluating detection on sequences that have ground truth);
 ``auto`` the ground truth when the frame set has it, else the given pose, else
 detection. A detected body starts with the detection's shape (a new body id may be a new
 person); a ground-truth or given pose with the shape of the first initialisation.
+
+A detected body's size is refined over its first tracked frame sets
+(:mod:`hppf_ros.detect.shape_refine`, ``shape_settings``): each of them is scored with a
+few scaled copies of the detected shape, and after ``frame_sets`` of them the tracker
+tracks on with the best (``Tracker.set_shape``); ``shape_refinement`` keeps the outcome.
 """
 
 from __future__ import annotations
@@ -67,6 +72,7 @@ import numpy as np
 
 from hppf_ros.config import TrackerConfig
 from hppf_ros.detect import Detection, Detector, DetectSettings, MotionHeading
+from hppf_ros.detect.shape_refine import RefinedShape, ShapeRefiner, ShapeRefineSettings
 from hppf_ros.errors import HppfError
 from hppf_ros.estimate import Estimate
 from hppf_ros.frame import FrameSet
@@ -93,6 +99,9 @@ class SessionCounters:
     #: detection attempts, and the wall time (s) of the last one
     detections: int = 0
     detection_seconds: float = 0.0
+    #: detected shapes refined, and the wall time (s) of the last refinement's scoring
+    shape_refinements: int = 0
+    shape_refine_seconds: float = 0.0
 
 
 @dataclasses.dataclass
@@ -127,14 +136,16 @@ class TrackSession:
     output). ``reacquire``: re-initialise after a loss (the node) or keep stepping
     (evaluations). ``keep_up``: skip detection attempts the last one's duration has not
     left time for (a live feed; offline runs try every frame set, reproducibly).
-    ``detect_settings``: how hard detection looks.
+    ``detect_settings``: how hard detection looks; ``shape_settings``: how a detected
+    body's size is refined (``frame_sets=0``: not at all).
     """
 
     def __init__(self, config: TrackerConfig | None = None, *, apm: Any = None,
                  init_source: str = "auto", reacquire: bool = True,
                  body_id: str | None = None,
                  new_id: Callable[[], str] = new_body_id, keep_up: bool = False,
-                 detect_settings: DetectSettings | None = None) -> None:
+                 detect_settings: DetectSettings | None = None,
+                 shape_settings: ShapeRefineSettings | None = None) -> None:
         if init_source not in INIT_SOURCES:
             raise SessionError(f"init source: expected one of {INIT_SOURCES}, "
                                f"got {init_source!r}")
@@ -158,6 +169,10 @@ class TrackSession:
         self._last_attempt: tuple[int, float] | None = None   # (stamp ns, seconds)
         #: the last detection attempt's outcome (candidates, time), for diagnostics
         self.last_detection: Detection | None = None
+        self.shape_settings = ShapeRefineSettings() if shape_settings is None else shape_settings
+        self._refiner: ShapeRefiner | None = None
+        #: the last detected body's size refinement (None until one finished)
+        self.shape_refinement: RefinedShape | None = None
 
     @property
     def config(self) -> TrackerConfig:
@@ -249,7 +264,24 @@ class TrackSession:
         best = detection.candidates[0]
         estimate = self.tracker.initialise(frame_set, best.params, shape=best.shape,
                                            observations=observations)
+        if self.shape_settings.frame_sets > 0:
+            self._refiner = ShapeRefiner(best.shape, detector.cameras, self.config,
+                                         self.shape_settings)
         return self._finish(frame_set, estimate, "initialised", "detection")
+
+    def _refine_shape(self, estimate: Estimate) -> None:
+        """Score a detected body's tracked frame set; swap in the refined shape when done."""
+        if self._refiner is None or estimate.lost:
+            return
+        self._refiner.add(estimate.params, self.tracker.observations)
+        if not self._refiner.done:
+            return
+        refined = self._refiner.result()
+        self._refiner = None
+        self.tracker.set_shape(refined.shape, refined.scale)
+        self.shape_refinement = refined
+        self.counters.shape_refinements += 1
+        self.counters.shape_refine_seconds = refined.seconds
 
     def _retire_body(self) -> None:
         self.body_id = self._new_id()
@@ -275,6 +307,7 @@ class TrackSession:
                 return Step(frame_set, "skipped", body_id=self.body_id,
                             reason="initial_pose.missing")
             pose, source = found
+            self._refiner = None
             if self.tracker.shape is None:
                 estimate = self.tracker.initialise(frame_set, pose)
             else:
@@ -283,6 +316,7 @@ class TrackSession:
         else:
             estimate = self.tracker.step(frame_set)
             source, event = "", "tracked"
+            self._refine_shape(estimate)
         self._last_stamp = stamp
         return self._finish(frame_set, estimate, event, source)
 

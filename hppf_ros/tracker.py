@@ -121,6 +121,8 @@ class Tracker:
         self.history: list[np.ndarray] = []
         self.low_confidence_frames = 0
         self._observations: list[Observation] = []
+        #: the initial pose and its frame set's observations (for :meth:`set_shape`)
+        self._start: tuple[np.ndarray, list[Observation]] | None = None
         #: Observe each camera in a region around the body while tracking (see
         #: :meth:`observation_regions`); False observes every image whole.
         self.observe_regions = True
@@ -204,6 +206,7 @@ class Tracker:
         self.likelihood.set_observations(self._observations)
         observation_ms = (time.perf_counter() - obs_start) * 1e3
         self.likelihood.set_reference_colours(params)
+        self._start = (params.astype(float), list(self._observations))
         self.filter = make_filter(self.config.algorithm, self.config.filter, self.likelihood,
                                   self.motion, shape, self.config.particles)
         self.filter.initialise(params)
@@ -221,6 +224,36 @@ class Tracker:
         if self.shape is None:
             raise TrackerError("reinitialise() before initialise()")
         return self.initialise(frame_set, pose, shape=self.shape)
+
+    def set_shape(self, shape: BodyShape, root_height_scale: float = 1.0) -> None:
+        """Track on with ``shape``: the particles (angles and root) are kept.
+
+        The likelihood is rebuilt for ``shape``, its colour references taken again at the
+        initial pose on the initial frame set's observations (the same pixels as at
+        :meth:`initialise`, seen through the new shape); particles' and history's pelvis
+        heights are scaled by ``root_height_scale`` (a body grown about the floor). For a
+        shape refined while tracking (``detect.shape_refine``).
+        """
+        if self.filter is None or self._start is None:
+            raise TrackerError("set_shape() before initialise()")
+        lift = np.ones(N_PARAMS)
+        lift[2] = root_height_scale
+        params, observations = self._start
+        self.likelihood = make_body_likelihood(shape, self.likelihood.cameras,
+                                               self.config.likelihood, self.config.model,
+                                               self.config.observe)
+        self.likelihood.set_observations(observations)
+        self.likelihood.set_reference_colours(params * lift)
+        self.likelihood.set_observations(self._observations)
+        self.filter.likelihood = self.likelihood
+        self.shape = self.filter.shape = shape
+        self.filter.particles = self.filter.particles * lift
+        self.history = [h * lift for h in self.history]
+
+    @property
+    def observations(self) -> list[Observation]:
+        """The last frame set's observations (view order)."""
+        return list(self._observations)
 
     # -- tracking ----------------------------------------------------------------------
 

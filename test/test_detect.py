@@ -41,6 +41,7 @@ from hppf_ros.detect import (
     shape_from_stature,
     stature_from_hull_top,
 )
+from hppf_ros.detect.shape_refine import ShapeRefineSettings
 from hppf_ros.evaluate import error_3d
 from hppf_ros.frame import CameraView
 from hppf_ros.model.fit import fit_shape
@@ -206,3 +207,26 @@ def test_searching_state_and_keeping_up(sequence):
     assert step.event == "initialised" and step.source == "detection"
     assert session.state == "tracking"
 
+
+def test_session_refines_a_detected_size_and_tracks_on(sequence):
+    """With shape refinement on, the detected shape is swapped after its frame sets."""
+    settings = ShapeRefineSettings(frame_sets=2)
+    session = _session(sequence, init_source="detect", shape_settings=settings)
+    frames = sequence.frame_ids[::3][:7]
+    steps = pipeline.run(session, [dataclasses.replace(sequence.frame_set(f),
+                                                       ground_truth=None) for f in frames]).steps
+    events = [s.event for s in steps]
+    first = events.index("initialised")
+    assert events[first + 1:] == ["tracked"] * (len(frames) - first - 1)
+    refined = session.shape_refinement
+    assert refined is not None and refined.frame_sets == 2
+    assert session.counters.shape_refinements == 1 and refined.seconds > 0
+    detected = steps[first]   # the detected body's shape, scaled
+    assert session.tracker.shape is refined.shape
+    assert 0.94 <= refined.scale <= 1.06 and refined.overlap.max() > 0.6
+    assert np.allclose(refined.shape.lengths / refined.scale,
+                       session.last_detection.candidates[0].shape.lengths)
+    # the track goes on with the same body after the swap
+    assert all(s.body_id == detected.body_id for s in steps[first:])
+    truth = sequence.frame_set(frames[-1]).ground_truth
+    assert error_3d(truth, steps[-1].estimate.joints15).mean < 200.0

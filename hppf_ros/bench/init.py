@@ -191,6 +191,8 @@ class AutoRun:
     of every attempt on a frame set with / without the subject (an empty room has no
     hull blob, so its attempts end early); ``heading_waits``: attempts that saw a person
     but waited for them to move (the session's heading from motion) and scored nothing.
+    ``shapes``: per detected body, ``detected`` (its BodyShape), ``refined`` (BodyShape or
+    None), ``scale`` and ``seconds_per_set`` of the refinement (``detect.shape_refine``).
     """
 
     events: list[str]
@@ -202,6 +204,8 @@ class AutoRun:
     heading_waits: int
     track_losses: int
     seconds: float
+    #: per detected body: its detected shape and, once refined, the refined one
+    shapes: list[dict[str, Any]] = dataclasses.field(default_factory=list)
 
 
 def run_auto(sequence: Any, frames: Sequence[int], config: Any, apm: Any) -> AutoRun:
@@ -218,7 +222,8 @@ def run_auto(sequence: Any, frames: Sequence[int], config: Any, apm: Any) -> Aut
     truths: list[np.ndarray | None] = []
     detection_s: list[float] = []
     empty_s: list[float] = []
-    attempts = heading_waits = 0
+    attempts = heading_waits = refinements = 0
+    shapes: list[dict[str, Any]] = []
 
     def frame_sets() -> Iterator[Any]:
         for f in frames:
@@ -227,7 +232,15 @@ def run_auto(sequence: Any, frames: Sequence[int], config: Any, apm: Any) -> Aut
             yield dataclasses.replace(fs, ground_truth=None)
 
     def on_step(step: Any) -> None:
-        nonlocal attempts, heading_waits
+        nonlocal attempts, heading_waits, refinements
+        if step.event == "initialised" and step.source == "detection":
+            shapes.append({"detected": session.tracker.shape, "refined": None, "scale": None,
+                           "seconds_per_set": None})
+        if session.counters.shape_refinements > refinements and shapes:
+            refinements = session.counters.shape_refinements
+            r = session.shape_refinement
+            shapes[-1].update(refined=r.shape, scale=r.scale,
+                              seconds_per_set=r.seconds / max(r.frame_sets, 1))
         if session.counters.detections > attempts:
             attempts = session.counters.detections
             if step.reason == "detection.heading":   # hull only: no pose was scored
@@ -244,7 +257,38 @@ def run_auto(sequence: Any, frames: Sequence[int], config: Any, apm: Any) -> Aut
             errors[i] = float(error_3d(truth, step.estimate.joints15).per_frame[0])
     return AutoRun([s.event for s in result.steps], [s.source for s in result.steps],
                    [s.body_id for s in result.steps], errors, detection_s, empty_s, heading_waits,
-                   session.counters.track_losses, result.seconds)
+                   session.counters.track_losses, result.seconds, shapes)
+
+
+def true_shape(sequence: Any) -> Any:
+    """The subject's shape fitted to every tracked frame set's ground truth (scoring only)."""
+    from hppf_ros.model.fit import fit_shape
+
+    truths = [sequence.frame_set(f).ground_truth for f in tracking_frames(sequence)]
+    return fit_shape(np.stack([t for t in truths if t is not None]))
+
+
+def shape_errors(shapes: Sequence[dict[str, Any]], truth: Any) -> dict[str, Any]:
+    """The first detected body's shape against ``truth``: bone errors (mm), before and after.
+
+    ``detected_mm`` / ``refined_mm``: signed bone length errors by part (``fit.shape_error_mm``;
+    ``refined_mm`` None when no refinement finished); ``scale`` and ``seconds_per_set`` of
+    the refinement.
+    """
+    from hppf_ros.model.fit import shape_error_mm
+
+    if not shapes:
+        return {"detected_mm": None, "refined_mm": None, "scale": None, "seconds_per_set": None}
+    first = shapes[0]
+
+    def errors(shape: Any) -> dict[str, float] | None:
+        return None if shape is None else {k: round(v, 1)
+                                           for k, v in shape_error_mm(shape, truth).items()}
+
+    return {"detected_mm": errors(first["detected"]), "refined_mm": errors(first["refined"]),
+            "scale": None if first["scale"] is None else round(first["scale"], 4),
+            "seconds_per_set": (None if first["seconds_per_set"] is None
+                                else round(first["seconds_per_set"], 4))}
 
 
 def lock_index(errors_mm: np.ndarray, first: int = 0) -> int | None:
@@ -310,6 +354,7 @@ def _start(case: Case, sequence: Any, config: Any, apm: Any) -> dict[str, Any]:
         "error_ratio": (round(auto_mean / gt_mean, 3)
                         if auto_mean is not None and gt_mean else None),
         "after_lock_without_estimate": int(np.sum(~np.isfinite(auto_after))),
+        "shape": shape_errors(auto.shapes, true_shape(sequence)),
         "after_lock_over_lock_mm": int(np.sum(auto_after >= LOCK_MM)),
         "per_frame_mm": _round(auto.errors_mm),
         "gt_per_frame_mm": _round(gt_errors),
@@ -408,6 +453,7 @@ def summarise(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
     return {
         "start": start_summary(starts),
         "start_by_sequence": by_sequence,
+        "shape": shape_summary(starts),
         "empty": {
             "sequences": len(empties),
             "frame_sets": sum(r["frame_sets"] for r in empties),
@@ -428,6 +474,27 @@ def summarise(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "detection": _times(s for r in runs for s in r["detection_s"]),
         "detection_empty": _times(s for r in runs for s in r["empty_detection_s"]),
     }
+
+
+def shape_summary(starts: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Mean absolute bone error (mm) of the detected and the refined shapes, over the starts.
+
+    Over the starts whose refinement finished (both shapes known), so the two compare the
+    same bodies; per part and over all ten bones.
+    """
+    both = [r["shape"] for r in starts if r.get("shape") and r["shape"]["refined_mm"]]
+    out: dict[str, Any] = {"cases": len(both), "detected_mm": None, "refined_mm": None,
+                           "by_part": {}, "scale_mean": None, "seconds_per_set_mean": None}
+    if not both:
+        return out
+    for key in ("detected_mm", "refined_mm"):
+        out[key] = _mean(abs(v) for sh in both for v in sh[key].values())
+    out["by_part"] = {part: [_mean(abs(sh[k][part]) for sh in both)
+                             for k in ("detected_mm", "refined_mm")]
+                      for part in both[0]["detected_mm"]}
+    out["scale_mean"] = round(float(np.mean([sh["scale"] for sh in both])), 4)
+    out["seconds_per_set_mean"] = round(float(np.mean([sh["seconds_per_set"] for sh in both])), 3)
+    return out
 
 
 def _times(seconds: Any) -> dict[str, Any]:
@@ -543,6 +610,15 @@ def markdown_report(result: dict[str, Any]) -> str:
         ["sequence", "starts", "lock rate", "frame sets to lock (mean)", "(max)",
          "first estimate mm", "error after lock mm", "GT start mm", "ratio",
          f"after lock >= {LOCK_MM:.0f} mm / frame sets"], rows), ""]
+    sh = s.get("shape")
+    if sh and sh["cases"]:
+        lines += ["## Body shape against the true bone lengths", "",
+                  f"Mean absolute bone length error over {sh['cases']} detected starts: "
+                  f"{sh['detected_mm']} mm as detected, {sh['refined_mm']} mm refined (mean "
+                  f"scale {sh['scale_mean']}, {sh['seconds_per_set_mean']} s of scoring per "
+                  f"frame set).", "", markdown_table(
+                      ["bone", "detected mm", "refined mm"],
+                      [[part, *v] for part, v in sh["by_part"].items()]), ""]
     em, rt, dt, de = s["empty"], s["return"], s["detection"], s["detection_empty"]
     lines += ["## Empty rooms, returns, detection time", "", markdown_table(
         ["measure", "value"],

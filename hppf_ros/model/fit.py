@@ -127,6 +127,16 @@ def fit_shape(joints: np.ndarray) -> BodyShape:
     return BodyShape.from_lengths(bones, hip_half, offset)
 
 
+def shape_error_mm(shape: BodyShape, truth: BodyShape) -> dict[str, float]:
+    """Bone length of ``shape`` minus that of ``truth`` (mm, signed), by part name.
+
+    Joint-to-joint bones (:meth:`BodyShape.bone_lengths`); ``truth`` is typically
+    :func:`fit_shape` of a sequence's ground-truth joints.
+    """
+    diff = 1e3 * (shape.bone_lengths() - truth.bone_lengths())
+    return {name: float(d) for name, d in zip(PART_NAMES, diff, strict=True)}
+
+
 def _limb_angles(parent: np.ndarray, proximal: np.ndarray, middle: np.ndarray,
                  end: np.ndarray, side: float, hinge_sign: float) -> np.ndarray:
     """Closed-form (flexion, abduction, twist, hinge) of one limb, ``(T, 4)``.

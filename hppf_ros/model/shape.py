@@ -199,6 +199,17 @@ class BodyShape:
                  "left_shin": 0.42, "right_shin": 0.42}
         return cls.from_lengths(bones, 0.09, np.array([-0.01, 0.185, -0.04]))
 
+    def scaled(self, factor: float) -> BodyShape:
+        """The same body ``factor`` times as large: every length, radius and offset (m).
+
+        A person of another size with the same proportions; the aspects do not change.
+        """
+        f = float(factor)
+        if not np.isfinite(f) or f <= 0:
+            raise ShapeError(f"BodyShape.scaled: factor must be finite and > 0, got {factor}")
+        return BodyShape(self.lengths * f, self.radii * f, self.aspect, self.hip_half_width * f,
+                         self.shoulder_offset * f, self.neck_length * f, self.crown_length * f)
+
     # -- derived ------------------------------------------------------------------------
     def semi_axes(self) -> np.ndarray:
         """``(10, 2, 2)``: [part, end (proximal, distal), axis (x, y)] semi-axes in m."""
@@ -208,6 +219,16 @@ class BodyShape:
     def head_top_distance(self) -> float:
         """Thorax to the HumanEva ``head`` joint, m."""
         return self.neck_length + float(self.lengths[PART_INDEX["head"]]) + self.crown_length
+
+    def bone_lengths(self) -> np.ndarray:
+        """``(10,)`` joint-to-joint bone lengths, m (PART_NAMES order).
+
+        The frustum lengths, except the head's: thorax to the ``head`` joint (neck, head
+        frustum and crown), the bone ``fit_shape`` measures.
+        """
+        out = self.lengths.copy()
+        out[PART_INDEX["head"]] = self.head_top_distance
+        return out
 
     # -- persistence --------------------------------------------------------------------
     def to_dict(self, prefix: str = "") -> dict[str, np.ndarray]:
