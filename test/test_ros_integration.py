@@ -102,10 +102,14 @@ def test_installed_player_and_node_track_every_frame_set(prefix, run_env, bag,  
         probe.subscribe(msg_type, topic)
     node = Process([str(exes["tracker_node"]), "--ros-args", "--params-file", str(params_file),
                     "-p", "diagnostics_period_s:=0.2"], tmp_path / "node.log", env=run_env)
-    player = Process([str(exes["bag_player"]), str(bag), "--lockstep"], tmp_path / "player.log",
+    # every set waits for its answer, however long: the installed package's first frame set
+    # loads (or compiles) its numba loops, which at load 5-6 on the 2 cores once took the
+    # player past its default 30 s wait (one lockstep timeout in a CI run)
+    player = Process([str(exes["bag_player"]), str(bag), "--lockstep", "--lockstep-timeout",
+                      "180"], tmp_path / "player.log",
                      env=run_env)
     try:
-        assert player.wait(timeout=180) == 0, player.output()
+        assert player.wait(timeout=300) == 0, player.output()
         n = len(offline)
         assert n == 6
         assert probe.wait_for(lambda m: len(m[JOINTS]) >= n and len(m[states_topic]) >= n,
