@@ -51,6 +51,7 @@ import numpy as np
 from hppf_ros.camera import Camera
 from hppf_ros.camera.model import MIN_DEPTH_M, project_all
 from hppf_ros.likelihood.jit import compile_loops, compile_parallel, n_chunks, prange, use_compiled
+from hppf_ros.likelihood.placement import place_and_project
 from hppf_ros.model.kinematics import BodyPose
 from hppf_ros.model.shape import N_PARTS, BodyShape
 
@@ -115,8 +116,7 @@ def footprints(pose: BodyPose, shape: BodyShape, cameras: Sequence[Camera],
     n_part = rot.shape[0]
     n_cam = len(cameras)
     lengths = shape.lengths.astype(dt)
-    ends = np.stack([org, org + lengths[:, None] * rot[..., :, 2]], axis=2)
-    uv = project_all(cameras, ends)[0].reshape(n_cam, n_part, N_PARTS, 2, 2)
+    uv = _axis_ends_uv(rot, org, lengths, cameras)
     radii = np.stack([shape.radii[:, end] for end in (0, 1)])              # (2, 10)
     rx = radii.astype(dt)
     ry = (radii * shape.aspect[None]).astype(dt)
@@ -134,6 +134,25 @@ def footprints(pose: BodyPose, shape: BodyShape, cameras: Sequence[Camera],
                       lengths / 2, rx, ry, per_cam, rc, uv, consts, depth, corners, lines, box,
                       front, n_chunks(n_part, n_part))
     return Footprints(depth=depth, corners=corners, lines=lines, box=box, in_front=front)
+
+
+def _axis_ends_uv(rot: np.ndarray, org: np.ndarray, lengths: np.ndarray,
+                  cameras: Sequence[Camera]) -> np.ndarray:
+    """Pixels ``(C, P, 10, 2, 2)`` of every part's axis ends (``org``, ``org + L z``).
+
+    As the points of a part frame at local ``(0, 0, 0)`` and ``(0, 0, L)``, placed and
+    projected in one compiled pass (:mod:`~hppf_ros.likelihood.placement`; the same
+    numbers: the zero terms add nothing) when it covers the cameras. One difference: a
+    NaN rotation makes the start NaN too (``NaN * 0``), where ``org`` alone was finite;
+    such a part's footprint is NaN either way (``test_likelihood_footprint``).
+    """
+    local = np.zeros((N_PARTS, 3, 2), rot.dtype)
+    local[:, 2, 1] = lengths
+    placed = place_and_project(rot, org, local, np.arange(N_PARTS), 2, cameras)
+    if placed is not None:
+        return placed[0]
+    ends = np.stack([org, org + lengths[:, None] * rot[..., :, 2]], axis=2)
+    return project_all(cameras, ends)[0].reshape(len(cameras), rot.shape[0], N_PARTS, 2, 2)
 
 
 def _unit(x: float, y: float, z: float, tiny: float, one: float
