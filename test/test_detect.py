@@ -33,6 +33,7 @@ from hppf_ros.config import TrackerConfig
 from hppf_ros.data.humaneva import HumanEvaSequence
 from hppf_ros.data.synth.cache import default_sequence
 from hppf_ros.detect import (
+    SEGMENT_FRACTIONS,
     Detector,
     DetectSettings,
     MotionHeading,
@@ -146,9 +147,11 @@ def test_proportions_scale_with_stature():
     short, tall = bone_lengths(1.5), bone_lengths(1.8)
     assert tall["left_thigh"] / short["left_thigh"] == pytest.approx(1.2)
     assert short["left_thigh"] == pytest.approx(0.2592 * 1.5)
-    # the fractions of the body's length L add up to L (shin + thigh + torso + head bone)
-    assert sum(short[k] for k in ("torso", "head", "left_thigh", "left_shin")) == \
-        pytest.approx(1.5, abs=1e-3)
+    # the fractions of the body's length L add up to L (shin + thigh + torso + the clip's
+    # neck to head top); the head bone itself is HumanEva's constant, whatever the stature
+    assert sum(short[k] for k in ("torso", "left_thigh", "left_shin")) + \
+        SEGMENT_FRACTIONS["head"] * 1.5 == pytest.approx(1.5, abs=1e-3)
+    assert short["head"] == tall["head"] == pytest.approx(0.311)
     assert shape_from_stature(1.8).lengths.sum() > shape_from_stature(1.5).lengths.sum()
     # the hull's top stands on the ankles' height above the floor, not at the floor:
     # length 1.60 m -> head top 0.9356 L above the ankles, ankles 0.039 of the top up

@@ -24,11 +24,12 @@ The fractions are in the package's own joint convention (HumanEva's 15 joints, a
 Fig. 4.1) describe the skin's landmarks, and in this convention they put the shoulders
 0.13 m too low and the forearm 0.04 m too long (docs/detection.md). ``stature_m`` here is
 the body's *length* ``L``: shin + thigh + torso (pelvis to thorax) + thorax to the
-``head`` joint. Every fraction of :data:`SEGMENT_FRACTIONS`, the hip half-width and the
-shoulder offset is the mean, over the shipped CMU mocap subjects 02, 05, 06, 09 and 13
-(``fit_shape`` of each subject's clips), of that quantity over the subject's ``L``;
-subject 07 is left out because the default synthetic sequence renders it. Left and right
-limbs share their mean.
+``head`` joint in the clip's own convention (its head end; HumanEva's head joint, the
+bone the shape gets, is a constant :data:`HEAD_BONE_M` from the thorax). Every fraction
+of :data:`SEGMENT_FRACTIONS`, the hip half-width and the shoulder offset is the mean,
+over the shipped CMU mocap subjects 02, 05, 06, 09 and 13 (``fit_shape`` of each
+subject's clips), of that quantity over the subject's ``L``; subject 07 is left out
+because the default synthetic sequence renders it. Left and right limbs share their mean.
 
 The hull's top is the drawn head's top: the ``head`` joint stands ``crown_length`` (a
 fraction :data:`~hppf_ros.model.shape.CROWN_FRACTION` of the head bone) above it, and while
@@ -49,6 +50,14 @@ SEGMENT_FRACTIONS: dict[str, float] = {
     "torso": 0.2819, "head": 0.1791,
     "upper_arm": 0.1932, "lower_arm": 0.1168, "thigh": 0.2592, "shin": 0.2797,
 }
+#: The ``head`` bone (thorax joint to HumanEva's ``head`` joint) the shape gets, m: not a
+#: fraction of ``L``. The HumanEva toolbox puts the head joint a constant 316.103 mm from
+#: the torso marker TRXO (``data.humaneva.body_pose.HEAD_LENGTH_MM``) and the thorax joint
+#: a few mm from TRXO (``data.synth.markers``), so every subject's ground truth has the
+#: same head bone (``fit_shape``: 311 mm for both rendered CMU subjects, 02 and 07; the
+#: fraction gave 277-290 mm). ``SEGMENT_FRACTIONS["head"]`` is the clip's own neck to
+#: head top, which only defines ``L`` (the hull top's height).
+HEAD_BONE_M = 0.311
 #: Hip half-width and shoulder offset (thorax frame: forward, lateral, up) over ``L``.
 HIP_HALF_WIDTH_FRACTION = 0.0575
 SHOULDER_OFFSET_FRACTION = (-0.0045, 0.1163, 0.0383)
@@ -76,6 +85,7 @@ def bone_lengths(stature_m: float) -> dict[str, float]:
         sides = ("",) if kind in ("torso", "head") else ("left_", "right_")
         for side in sides:
             out[side + kind] = fraction * stature_m
+    out["head"] = HEAD_BONE_M
     return out
 
 
