@@ -208,17 +208,21 @@ class AutoRun:
     shapes: list[dict[str, Any]] = dataclasses.field(default_factory=list)
 
 
-def run_auto(sequence: Any, frames: Sequence[int], config: Any, apm: Any) -> AutoRun:
+def run_auto(sequence: Any, frames: Sequence[int], config: Any, apm: Any,
+             shape_settings: Any = None) -> AutoRun:
     """Track ``frames`` of ``sequence`` from the images alone (auto init, re-acquisition).
 
     Each frame set's ground truth is taken off before the session sees it and only
-    scores the estimate afterwards.
+    scores the estimate afterwards. ``shape_settings``: the session's
+    ``ShapeRefineSettings`` (None: its default).
     """
     from hppf_ros import pipeline
     from hppf_ros.evaluate.metrics import error_3d
 
     session = build_session(config, sequence, apm, init_source="auto",
                             reacquire=True)   # the node's policy
+    if shape_settings is not None:
+        session.shape_settings = shape_settings
     truths: list[np.ndarray | None] = []
     detection_s: list[float] = []
     empty_s: list[float] = []
@@ -310,31 +314,36 @@ def _round(values: Any) -> list[float | None]:
 # ------------------------------------------------------------------ the three kinds
 
 
-def run_case(case: Case, cache_dir: str | Path | None = None) -> dict[str, Any]:
-    """Run one case; a JSON-ready dict (the case's fields + its measurements)."""
+def run_case(case: Case, cache_dir: str | Path | None = None,
+             shape_settings: Any = None) -> dict[str, Any]:
+    """Run one case; a JSON-ready dict (the case's fields + its measurements).
+
+    ``shape_settings``: the sessions' shape refinement (None: the session's default).
+    """
     sequence = open_sequence(case_root(case, cache_dir))
     apm = case_model(case, cache_dir)
     config = _config(case.seed)
     out: dict[str, Any] = dataclasses.asdict(case)
     out["key"] = case.key
     if case.kind == "start":
-        out.update(_start(case, sequence, config, apm))
+        out.update(_start(case, sequence, config, apm, shape_settings))
     elif case.kind == "empty":
-        out.update(_empty(case, sequence, config, apm))
+        out.update(_empty(case, sequence, config, apm, shape_settings))
     elif case.kind == "return":
-        out.update(_return(case, sequence, config, apm))
+        out.update(_return(case, sequence, config, apm, shape_settings))
     else:
         raise ValueError(f"case kind: expected start, empty or return, got {case.kind!r}")
     return out
 
 
-def _start(case: Case, sequence: Any, config: Any, apm: Any) -> dict[str, Any]:
+def _start(case: Case, sequence: Any, config: Any, apm: Any,
+           shape_settings: Any = None) -> dict[str, Any]:
     from hppf_ros.bench.run import track
 
     every = tracking_frames(sequence)
     stop = None if case.frame_sets is None else case.start + case.frame_sets
     frames = every[case.start:stop]
-    auto = run_auto(sequence, frames, config, apm)
+    auto = run_auto(sequence, frames, config, apm, shape_settings)
     lock = lock_index(auto.errors_mm)
     # the same frames and seed, started at the first frame set's ground truth
     reference = track(sequence, _config(case.seed), frames, apm=apm).scores().abs_mm
@@ -368,11 +377,12 @@ def _start(case: Case, sequence: Any, config: Any, apm: Any) -> dict[str, Any]:
     }
 
 
-def _empty(case: Case, sequence: Any, config: Any, apm: Any) -> dict[str, Any]:
+def _empty(case: Case, sequence: Any, config: Any, apm: Any,
+           shape_settings: Any = None) -> dict[str, Any]:
     frames = sequence.frame_ids[case.start:]
     if case.frame_sets is not None:
         frames = frames[:case.frame_sets]
-    auto = run_auto(sequence, frames, config, apm)
+    auto = run_auto(sequence, frames, config, apm, shape_settings)
     return {
         "frames": [int(f) for f in frames],
         "frame_sets": len(frames),
@@ -385,7 +395,8 @@ def _empty(case: Case, sequence: Any, config: Any, apm: Any) -> dict[str, Any]:
     }
 
 
-def _return(case: Case, sequence: Any, config: Any, apm: Any) -> dict[str, Any]:
+def _return(case: Case, sequence: Any, config: Any, apm: Any,
+            shape_settings: Any = None) -> dict[str, Any]:
     from hppf_ros.data.humaneva.sync import VIDEO_RATE_HZ
 
     frames = tracking_frames(sequence)
@@ -393,7 +404,7 @@ def _return(case: Case, sequence: Any, config: Any, apm: Any) -> dict[str, Any]:
     times = (np.asarray(frames) - 1) / VIDEO_RATE_HZ
     gone = int(np.searchsorted(times, a - 1e-9))
     back = int(np.searchsorted(times, b - 1e-9))   # first frame set with the subject again
-    auto = run_auto(sequence, frames, config, apm)
+    auto = run_auto(sequence, frames, config, apm, shape_settings)
     lock = lock_index(auto.errors_mm, back)
     before = lock_index(auto.errors_mm[:gone])
     during = auto.events[gone:back]
@@ -477,23 +488,29 @@ def summarise(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
 
 def shape_summary(starts: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Mean absolute bone error (mm) of the detected and the refined shapes, over the starts.
+    """Mean absolute bone error (mm) of the detected shapes and, where refined, the refined.
 
-    Over the starts whose refinement finished (both shapes known), so the two compare the
-    same bodies; per part and over all ten bones.
+    ``detected_mm`` over every start with a detection; ``refined_mm`` and ``by_part``
+    (detected, refined) over the starts whose refinement finished, so that those two
+    compare the same bodies.
     """
-    both = [r["shape"] for r in starts if r.get("shape") and r["shape"]["refined_mm"]]
-    out: dict[str, Any] = {"cases": len(both), "detected_mm": None, "refined_mm": None,
-                           "by_part": {}, "scale_mean": None, "seconds_per_set_mean": None}
-    if not both:
-        return out
-    for key in ("detected_mm", "refined_mm"):
-        out[key] = _mean(abs(v) for sh in both for v in sh[key].values())
-    out["by_part"] = {part: [_mean(abs(sh[k][part]) for sh in both)
-                             for k in ("detected_mm", "refined_mm")]
-                      for part in both[0]["detected_mm"]}
-    out["scale_mean"] = round(float(np.mean([sh["scale"] for sh in both])), 4)
-    out["seconds_per_set_mean"] = round(float(np.mean([sh["seconds_per_set"] for sh in both])), 3)
+    shapes = [r["shape"] for r in starts if r.get("shape") and r["shape"]["detected_mm"]]
+    both = [sh for sh in shapes if sh["refined_mm"]]
+    out: dict[str, Any] = {
+        "cases": len(shapes), "refined_cases": len(both),
+        "detected_mm": _mean(abs(v) for sh in shapes for v in sh["detected_mm"].values()),
+        "refined_mm": None, "by_part": {}, "scale_mean": None, "seconds_per_set_mean": None}
+    if shapes:
+        out["by_part"] = {part: [_mean(abs(sh["detected_mm"][part]) for sh in shapes), None]
+                          for part in shapes[0]["detected_mm"]}
+    if both:
+        out["refined_mm"] = _mean(abs(v) for sh in both for v in sh["refined_mm"].values())
+        for part, pair in out["by_part"].items():
+            pair[:] = [_mean(abs(sh[k][part]) for sh in both)
+                       for k in ("detected_mm", "refined_mm")]
+        out["scale_mean"] = round(float(np.mean([sh["scale"] for sh in both])), 4)
+        out["seconds_per_set_mean"] = round(float(np.mean([sh["seconds_per_set"]
+                                                           for sh in both])), 3)
     return out
 
 
@@ -550,8 +567,12 @@ def goals(summary: dict[str, Any]) -> list[dict[str, Any]]:
 
 
 def run_init(cases: Sequence[Case], jobs: int = 1, cache_dir: str | Path | None = None,
-             log: Callable[[str], None] = print) -> dict[str, Any]:
-    """Run every case (in ``jobs`` processes); the JSON document (runs, summary, goals)."""
+             log: Callable[[str], None] = print, shape_settings: Any = None
+             ) -> dict[str, Any]:
+    """Run every case (in ``jobs`` processes); the JSON document (runs, summary, goals).
+
+    ``shape_settings``: every session's ``ShapeRefineSettings`` (None: the default).
+    """
     started = time.perf_counter()
     for case in {(c.kind, c.sequence, c.quick): c for c in cases}.values():
         t0 = time.perf_counter()
@@ -569,12 +590,12 @@ def run_init(cases: Sequence[Case], jobs: int = 1, cache_dir: str | Path | None 
 
     if jobs > 1:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(run_case, c, cache_dir) for c in cases]
+            futures = [pool.submit(run_case, c, cache_dir, shape_settings) for c in cases]
             for i, fut in enumerate(futures, 1):
                 record(i, fut.result())
     else:
         for i, c in enumerate(cases, 1):
-            record(i, run_case(c, cache_dir))
+            record(i, run_case(c, cache_dir, shape_settings))
     ordered = [runs[c.key] for c in cases]
     summary = summarise(ordered)
     quick = all(c.apm == "shipped" for c in cases)
@@ -612,11 +633,13 @@ def markdown_report(result: dict[str, Any]) -> str:
          f"after lock >= {LOCK_MM:.0f} mm / frame sets"], rows), ""]
     sh = s.get("shape")
     if sh and sh["cases"]:
+        refined = ("not refined" if not sh["refined_cases"] else
+                   f"{sh['refined_mm']} mm refined over the {sh['refined_cases']} refined "
+                   f"(mean scale {sh['scale_mean']}, {sh['seconds_per_set_mean']} s of "
+                   f"scoring per frame set)")
         lines += ["## Body shape against the true bone lengths", "",
                   f"Mean absolute bone length error over {sh['cases']} detected starts: "
-                  f"{sh['detected_mm']} mm as detected, {sh['refined_mm']} mm refined (mean "
-                  f"scale {sh['scale_mean']}, {sh['seconds_per_set_mean']} s of scoring per "
-                  f"frame set).", "", markdown_table(
+                  f"{sh['detected_mm']} mm as detected; {refined}.", "", markdown_table(
                       ["bone", "detected mm", "refined mm"],
                       [[part, *v] for part, v in sh["by_part"].items()]), ""]
     em, rt, dt, de = s["empty"], s["return"], s["detection"], s["detection_empty"]
