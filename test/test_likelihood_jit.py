@@ -87,6 +87,7 @@ def test_global_counts_numba_and_numpy_agree(dtype):
     integrals = [cv2.integral(m, sdepth=cv2.CV_32S) for m in masks]
     fast = alignment.counts(fp, masks, integrals, 8, 4, 0.25, use_numba=True)
     slow = alignment.counts(fp, masks, integrals, 8, 4, 0.25, use_numba=False)
+    np.testing.assert_array_equal(fast[0], slow[0])              # F: integer box sums, exact
     for f, s in zip(fast, slow, strict=True):
         assert np.array_equal(np.isnan(f), np.isnan(s))
         np.testing.assert_allclose(f, s, rtol=2e-6 if dtype == np.float32 else 1e-12,

@@ -193,13 +193,61 @@ def _particle_area(c: int, p: int, corners: np.ndarray, depth: np.ndarray, box: 
 _particle_area = compile_loops(_particle_area) or _particle_area  # called by the loop below
 
 
+def _clip_index(x: float, limit: float) -> int:
+    """``np.clip(x, 0, limit)``, then ``nan_to_num`` (NaN -> 0) and ``int64``."""
+    if x != x:
+        return 0
+    return int(min(max(x, 0.0), limit))
+
+
+def _particle_box_sum(c: int, p: int, box: np.ndarray, consts: np.ndarray,
+                      integral: np.ndarray) -> float:
+    """``F`` of particle ``p`` in camera ``c``: :func:`model_boxes` then ``box_sums``.
+
+    The same operations in the same dtypes: the parts' bounds (NaN skipped, like
+    ``np.fmin``), grown in the boxes' dtype, rounded in float64 and clipped; the
+    integral's (integer) box sum, exact. ``consts``: the growth and NaN in that dtype.
+    """
+    height, width = integral.shape[0] - 1, integral.shape[1] - 1
+    n_k = box.shape[3]
+    growth = consts[0]
+    lo_u = lo_v = hi_u = hi_v = consts[1]
+    for k in range(n_k):
+        a, b, d, e = box[0, c, p, k], box[1, c, p, k], box[2, c, p, k], box[3, c, p, k]
+        if a == a and not (lo_u < a):   # np.fmin: a NaN never wins, NaN only if all are
+            lo_u = a
+        if b == b and not (lo_v < b):
+            lo_v = b
+        if d == d and not (hi_u > d):
+            hi_u = d
+        if e == e and not (hi_v > e):
+            hi_v = e
+    size_u = hi_u - lo_u
+    size_v = hi_v - lo_v
+    lo_u = lo_u - growth * size_u
+    lo_v = lo_v - growth * size_v
+    hi_u = hi_u + growth * size_u
+    hi_v = hi_v + growth * size_v
+    c0 = _clip_index(np.floor(np.float64(lo_u) + 0.5), width)
+    r0 = _clip_index(np.floor(np.float64(lo_v) + 0.5), height)
+    c1 = max(_clip_index(np.floor(np.float64(hi_u) + 0.5) + 1, width), c0)
+    r1 = max(_clip_index(np.floor(np.float64(hi_v) + 0.5) + 1, height), r0)
+    return float(integral[r1, c1] - integral[r0, c1] - integral[r1, c0] + integral[r0, c0])
+
+
+_clip_index = compile_loops(_clip_index) or _clip_index                  # called below
+_particle_box_sum = compile_loops(_particle_box_sum) or _particle_box_sum
+
+
 def _area_loops(c: int, corners: np.ndarray, depth: np.ndarray, box: np.ndarray,
                 lines: np.ndarray, coef: np.ndarray, cells: float, mask: np.ndarray,
+                consts: np.ndarray, integral: np.ndarray, fg_out: np.ndarray,
                 area_out: np.ndarray, on_fg_out: np.ndarray, chunks: int) -> None:
-    """``A`` and ``I`` of camera ``c`` for every particle (the compiled path of :func:`counts`).
+    """``F``, ``A`` and ``I`` of camera ``c`` for every particle (the compiled :func:`counts`).
 
-    :func:`_particle_area` per particle, the particles cut into ``chunks`` that run in
-    parallel (one scratch array per chunk); every particle's sums are its own.
+    :func:`_particle_area` and :func:`_particle_box_sum` per particle, the particles cut
+    into ``chunks`` that run in parallel (one scratch array per chunk); every particle's
+    sums are its own. ``consts``: the boxes' growth and NaN in their dtype.
     """
     n_part, n_k = depth.shape[1], depth.shape[2]
     for chunk in prange(chunks):
@@ -209,6 +257,7 @@ def _area_loops(c: int, corners: np.ndarray, depth: np.ndarray, box: np.ndarray,
                                           occluders)
             area_out[p] = total
             on_fg_out[p] = on_fg
+            fg_out[p] = _particle_box_sum(c, p, box, consts, integral)
 
 
 _area_kernel = compile_parallel(_area_loops)
@@ -232,9 +281,12 @@ def counts(fp: Footprints, foregrounds: list[np.ndarray], integrals: list[np.nda
         cells = dt.type(n_along * n_across)
         chunks = n_chunks(n_part, n_part)
         for c, (mask, integral) in enumerate(zip(foregrounds, integrals, strict=True)):
+            if integral.shape != (mask.shape[0] + 1, mask.shape[1] + 1):
+                raise ValueError(f"global counts: camera {c}'s integral is {integral.shape}, "
+                                 f"its mask {mask.shape}")
             _area_kernel(c, fp.corners, fp.depth, fp.box, fp.lines, coef, cells,
-                         np.ascontiguousarray(mask), A[c], I[c], chunks)
-            F[c] = box_sums(integral, model_boxes(fp.box[:, c], growth, mask.shape))
+                         np.ascontiguousarray(mask), np.array([growth, np.nan], dt),
+                         np.ascontiguousarray(integral), F[c], A[c], I[c], chunks)
         return F, A, I
     u, v, area = samples(fp, n_along, n_across)              # (S, C, P, 10)
     owned = ~covered(fp, np.arange(N_PARTS), u, v)
