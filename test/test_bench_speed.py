@@ -46,7 +46,10 @@ def tiny_result():
 
 def test_speed_json_shape(tiny_result):
     r = tiny_result
-    assert set(r) == {"machine", "results", "baseline", "paper", "targets"}
+    assert set(r) == {"machine", "results", "baseline", "warm_up", "paper", "targets"}
+    # the warm-up compiles the threaded loops too: 64 particles, the one camera asked for
+    assert (r["warm_up"]["particles"], r["warm_up"]["cameras"]) == (64, 1)
+    assert r["warm_up"]["peak_rss_mb"] > 50
     assert r["machine"]["cpu_count"] >= 1 and r["machine"]["numpy"] == np.__version__
     (row,) = r["results"]
     assert (row["particles"], row["cameras"], row["algorithm"]) == (12, 1, "hppf")

@@ -17,7 +17,8 @@
 Each configuration (particles x cameras x algorithm) tracks the default synthetic sequence
 (``cmu_07_01_walk``, four 656x490 cameras) in a **fresh subprocess**, so that its peak
 resident memory (``VmHWM``: ``machine.peak_rss_mb``) is its own and no configuration
-inherits another's warm caches. Per configuration: median and 95th percentile of the
+inherits another's warm caches (a warm-up subprocess first fills numba's on-disk cache of compiled loops:
+:func:`run_speed`). Per configuration: median and 95th percentile of the
 per-frame time, total and per stage (observation, motion, likelihood, resampling,
 estimate), likelihood evaluations per second and peak RSS. The first tracked frame is left
 out of the statistics when at least three are tracked (one-off allocations and caches warm
@@ -201,13 +202,40 @@ def add_ratios(results: list[dict[str, Any]], baseline: dict[str, Any] | None) -
             r["speedup_vs_paper"] = round(paper / r["median_ms"], 1)
 
 
+def warm_up_case(particles: Sequence[int], cameras: Sequence[int],
+                 algorithms: Sequence[str]) -> SpeedCase:
+    """The short run that compiles (or loads) every numba loop the configurations use.
+
+    Enough particles for the threaded builds (``PARALLEL_MIN_PARTICLES``; the
+    refinement's few poses use the serial ones) and the most cameras asked for (the
+    batched projection needs two or more).
+    """
+    from hppf_ros.likelihood.jit import PARALLEL_MIN_PARTICLES
+
+    return SpeedCase(max(PARALLEL_MIN_PARTICLES, min(particles)), max(cameras), algorithms[0],
+                     frames=2)
+
+
 def run_speed(particles: Sequence[int], cameras: Sequence[int], algorithms: Sequence[str],
               frames: int, baseline_frames: int = BASELINE_FRAMES, with_baseline: bool = True,
               isolate: bool = True, root: str | None = None,
               log: Callable[[str], None] = print) -> dict[str, Any]:
-    """Every configuration, then the unbatched baseline; the JSON document of the bench."""
+    """A warm-up, every configuration, then the unbatched baseline; the bench's JSON document.
+
+    The warm-up (:func:`warm_up_case`, its own subprocess) fills numba's on-disk cache, so
+    that every configuration measures the tracker as it runs from its second start on: a
+    process that compiles the loops holds ~110 MB more at its peak (measured 547 against
+    435 MB at 200 x 4) and its first frames wait for the compiler. Its peak RSS is
+    reported as ``warm_up.peak_rss_mb``, the first-start memory after an installation or
+    an edit of a compiled module.
+    """
     results = []
     cases = [SpeedCase(p, c, a, frames) for a in algorithms for c in cameras for p in particles]
+    warm = warm_up_case(particles, cameras, algorithms)
+    log(f"warm-up: {warm.algorithm} {warm.particles} particles x {warm.cameras} cameras, "
+        f"{warm.frames} frames (compiles numba's loops when its cache is cold) ...")
+    warmed = run_case(warm, isolate, root)
+    log(f"    peak {warmed['peak_rss_mb']:.0f} MB")
     for i, case in enumerate(cases):
         log(f"[{i + 1}/{len(cases)}] {case.algorithm} {case.particles} particles x "
             f"{case.cameras} cameras, {case.frames} frames ...")
@@ -224,6 +252,8 @@ def run_speed(particles: Sequence[int], cameras: Sequence[int], algorithms: Sequ
         log(f"    median {baseline['median_ms']:.1f} ms")
     add_ratios(results, baseline)
     return {"machine": machine_info(), "results": results, "baseline": baseline,
+            "warm_up": {"particles": warm.particles, "cameras": warm.cameras,
+                        "peak_rss_mb": warmed["peak_rss_mb"]},
             "paper": {"ms_per_particle_4views": PAPER_MS_PER_PARTICLE_4VIEWS,
                       "ms_per_frame_200x4": PAPER_MS_PER_FRAME,
                       "hardware": "2.4 GHz Pentium 4, unoptimised"},
