@@ -17,9 +17,9 @@
 Each configuration (particles x cameras x algorithm) tracks the default synthetic sequence
 (``cmu_07_01_walk``, four 656x490 cameras) in a **fresh subprocess**, so that its peak
 resident memory (``VmHWM``: ``machine.peak_rss_mb``) is its own and no configuration
-inherits another's warm caches (a warm-up subprocess first fills numba's on-disk cache of compiled loops:
-:func:`run_speed`). Per configuration: median and 95th percentile of the
-per-frame time, total and per stage (observation, motion, likelihood, resampling,
+inherits another's warm caches (a warm-up subprocess first fills numba's on-disk cache
+of compiled loops: :func:`run_speed`). Per configuration: median and 95th percentile of
+the per-frame time, total and per stage (observation, motion, likelihood, resampling,
 estimate), likelihood evaluations per second and peak RSS. The first tracked frame is left
 out of the statistics when at least three are tracked (one-off allocations and caches warm
 up there).
