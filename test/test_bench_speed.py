@@ -160,3 +160,16 @@ def test_peak_rss_is_the_processs_own_not_its_parents():
     done = subprocess.Popen([sys.executable, "-c", "pass"])
     done.wait()     # reaped: its /proc entry is gone
     assert machine.peak_rss_mb(done.pid) is None
+
+
+def test_releasing_sequence_drops_only_the_images_already_tracked():
+    sequence = open_sequence(default_sequence())
+    released = speed.ReleasingSequence(sequence)
+    assert released.camera_names == sequence.camera_names
+    first, second = (released.frame_set(f) for f in sequence.frame_ids[:2])
+    assert all(v.image.size == 0 for v in first.views)           # its step has run
+    assert [v.name for v in first.views] == sequence.camera_names  # names, cameras kept
+    assert first.ground_truth is not None
+    want = sequence.frame_set(sequence.frame_ids[1])
+    for got, ref in zip(second.views, want.views, strict=True):
+        np.testing.assert_array_equal(got.image, ref.image)         # the last one intact

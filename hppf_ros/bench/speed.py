@@ -106,6 +106,37 @@ class UnbatchedLikelihood:
         return per_particle
 
 
+class ReleasingSequence:
+    """A sequence whose frame sets let go of their images once the next one is read.
+
+    The bench's run keeps every step with its frame set (``pipeline.TrackResult``), and
+    four 656x490 RGB images are 3.9 MB a frame set: at 40 frames 150 MB of the peak RSS was
+    the bench's own record, growing with ``--frames``, not the tracker's (measured: 435,
+    473 and 511 MB at 10, 20 and 30 frames of 200 x 4). A frame set's images are done with
+    when the next is read (its step has run); the views keep their names and cameras, the
+    scores need only the ground truth. Everything else passes through.
+    """
+
+    def __init__(self, inner: Any) -> None:
+        self._inner = inner
+        self._last: Any = None
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._inner, name)
+
+    def frame_set(self, frame: int) -> Any:
+        """The inner sequence's frame set; the previous one's images released."""
+        if self._last is not None:
+            for view in self._last.views:
+                view.image = _RELEASED
+        self._last = self._inner.frame_set(frame)
+        return self._last
+
+
+_RELEASED = np.zeros((0, 0, 3), np.uint8)
+_RELEASED.flags.writeable = False
+
+
 def _unbatch(tracker: Any) -> None:
     tracker.filter.likelihood = UnbatchedLikelihood(tracker.filter.likelihood)
 
@@ -130,7 +161,8 @@ def measure(case: SpeedCase, root: str | None = None) -> dict[str, Any]:
     sequence = open_sequence(seq_root, cameras=probe.camera_names[:case.cameras])
     frames = tracking_frames(sequence, case.frames)
     config = TrackerConfig(seed=case.seed, particles=case.particles, algorithm=case.algorithm)
-    run = track(sequence, config, frames, prepare=_unbatch if case.unbatched else None)
+    run = track(ReleasingSequence(sequence), config, frames,
+                prepare=_unbatch if case.unbatched else None)
     keep = slice(1, None) if len(run.tracked) >= 3 else slice(None)
     total = run.stage_array("total")[keep]
     likelihood = run.stage_array("likelihood")[keep]
