@@ -151,8 +151,8 @@ def place_and_project(rotations: np.ndarray, origins: np.ndarray, local: np.ndar
     consts = np.array([MIN_DEPTH_M, np.nan, 1.0, 2.0], dtype=dt)
     uv = np.empty((n_cam, n_part, n_k, n_points, 2), dt)
     valid = np.empty((n_cam, n_part, n_k, n_points), bool)
-    _placement_kernel(np.ascontiguousarray(rotations), np.ascontiguousarray(origins),
-                      np.ascontiguousarray(local), np.asarray(ids, dtype=np.intp),
+    _placement_kernel(np.ascontiguousarray(rotations), np.ascontiguousarray(origins, dt),
+                      np.ascontiguousarray(local, dt), np.asarray(ids, dtype=np.intp),
                       int(n_points), cam_r, cam_t, cam_k, cam_f, distort, consts, uv, valid,
                       n_chunks(n_part * n_k, n_part))
     return uv, valid
