@@ -122,6 +122,7 @@ from hppf_ros.data.messages import (
 from hppf_ros.errors import HppfError
 from hppf_ros.frame import CameraView, FrameSet
 from hppf_ros.joints import N_JOINTS
+from hppf_ros.likelihood.jit import PARALLEL_MIN_PARTICLES
 from hppf_ros.model.kinematics import forward_kinematics
 from hppf_ros.model.params import N_PARAMS, PARAM_INDEX
 from hppf_ros.model.shape import BodyShape
@@ -181,9 +182,10 @@ def warm_up(config: TrackerConfig) -> float:
     The first tracker step of a process pays for loading numba's compiled loops from their
     cache and for numba's own start-up (~0.9 s here), which a live node would otherwise add
     to its first estimate. The scene (two 96x72 cameras, a block of colour, one camera with
-    a Gaussian background, 8 particles) reaches every compiled loop with the argument types
-    of real frames. Its tracker has its own random generator, so the node's estimates do not
-    change.
+    a Gaussian background, ``PARALLEL_MIN_PARTICLES`` particles, so that the threaded
+    builds load as well as the serial ones the refinement's 17 poses use) reaches every
+    compiled loop with the argument types of real frames. Its tracker has its own random
+    generator, so the node's estimates do not change.
     """
     start = time.perf_counter()
     width, height = 96, 72
@@ -194,7 +196,7 @@ def warm_up(config: TrackerConfig) -> float:
     room = np.random.default_rng(0).integers(40, 200, (height, width, 3), dtype=np.uint8)
     image = room.copy()
     image[20:60, 40:56] = (200, 60, 60)
-    tracker = Tracker(dataclasses.replace(config, particles=8))
+    tracker = Tracker(dataclasses.replace(config, particles=PARALLEL_MIN_PARTICLES))
     tracker.set_background(cameras[0].name, room[None].repeat(3, axis=0))
     params = np.zeros(N_PARAMS)
     params[PARAM_INDEX["root_z"]] = 0.95
