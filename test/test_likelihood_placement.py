@@ -19,7 +19,7 @@ from likelihood_scene import SHAPE, ring_cameras, true_pose
 from hppf_ros.camera import Camera
 from hppf_ros.camera.model import project_all
 from hppf_ros.likelihood import placement
-from hppf_ros.likelihood.body import BodyLikelihood
+from hppf_ros.likelihood.body import BodyLikelihood, rigid_points
 from hppf_ros.likelihood.jit import HAVE_NUMBA
 from hppf_ros.model.kinematics import forward_kinematics
 
@@ -28,16 +28,8 @@ pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
 
 def _numpy_points(pose, local, ids, n_points, cameras):
     """The NumPy path of ``BodyLikelihood._points``: world points, then ``project_all``."""
-    rot, org = pose.rotations[:, ids], pose.origins[:, ids]
     local = local[ids][..., :n_points]
-    world = np.empty(rot.shape[:2] + local.shape[2:] + (3,), rot.dtype)
-    for i in range(3):
-        r0, r1, r2 = (rot[:, :, i, j, None] for j in range(3))
-        comp = r0 * local[:, 0]
-        comp += r1 * local[:, 1]
-        comp += r2 * local[:, 2]
-        comp += org[:, :, i, None]
-        world[..., i] = comp
+    world = rigid_points(pose.rotations[:, ids], pose.origins[:, ids], local)
     return project_all(cameras, world)
 
 

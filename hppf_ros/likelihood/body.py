@@ -173,6 +173,28 @@ def _covered_last(fp: Footprints, ids: np.ndarray, uv: np.ndarray) -> np.ndarray
     return ~covered_points_last(fp, ids, uv[..., 0], uv[..., 1])
 
 
+
+def rigid_points(rot: np.ndarray, org: np.ndarray | None, local: np.ndarray,
+                 dtype: np.dtype | type | None = None) -> np.ndarray:
+    """``R x + o`` of every part's local points: ``(P, K, N, 3)``.
+
+    ``rot (P, K, 3, 3)``, ``org (P, K, 3)`` (None: directions, no translation), ``local
+    (K, 3, N)``. Three multiply-adds per component on ``(P, K, N)`` arrays rather than a
+    stacked small-matrix product (which NumPy hands to BLAS one 3x3 at a time); the NumPy
+    path of the measurement points and the reference of the compiled placement.
+    """
+    out = np.empty(rot.shape[:2] + local.shape[2:] + (3,), dtype or rot.dtype)
+    for i in range(3):
+        r0, r1, r2 = (rot[:, :, i, j, None] for j in range(3))
+        comp = r0 * local[:, 0]
+        comp += r1 * local[:, 1]
+        comp += r2 * local[:, 2]
+        if org is not None:
+            comp += org[:, :, i, None]
+        out[..., i] = comp
+    return out
+
+
 class BodyLikelihood:
     """Likelihoods of ``(P, 24)`` particles given one frame's observations.
 
@@ -462,24 +484,12 @@ class BodyLikelihood:
         local = self._local[ids]                            # (K, 3, N)
         if not ring:
             local = local[..., : self.n_interior]
-        normals = self._normals[ids]                        # (K, 3, No)
-        # R @ x per component: 3 multiply-adds on (P, K, N) arrays (no small-matrix BLAS)
-        world = np.empty(rot.shape[:2] + local.shape[2:] + (3,), self.dtype)   # (P, K, N, 3)
-        rings = []
-        for i in range(3):
-            r0, r1, r2 = (rot[:, :, i, j, None] for j in range(3))
-            comp = r0 * local[:, 0]
-            comp += r1 * local[:, 1]
-            comp += r2 * local[:, 2]
-            comp += org[:, :, i, None]
-            world[..., i] = comp
-            if not ring:
-                continue
-            rings.append(comp[..., self.n_interior:])
-            nrm = r0 * normals[:, 0]
-            nrm += r1 * normals[:, 1]
-            nrm += r2 * normals[:, 2]
-            rings.append(nrm)
+        world = rigid_points(rot, org, local, self.dtype)   # (P, K, N, 3)
+        rings: list[np.ndarray] = []
+        if ring:
+            normals = rigid_points(rot, None, self._normals[ids], self.dtype)
+            for i in range(3):
+                rings += [world[..., self.n_interior:, i], normals[..., i]]
         uv, valid = project_all(self._cams, world)
         return _Points(
             uv=uv,
