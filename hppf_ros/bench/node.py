@@ -18,11 +18,12 @@ In one run, on the demo's bag (the default synthetic walk, four 656x490 cameras,
 first ``frames`` frame sets): ``hppf track`` (frame sets per second of its wall time), then
 the installed ``tracker_node`` fed by ``bag_player --lockstep`` (estimates per second
 received by a recorder over real DDS, between the first and the last), their ratio, then
-a live replay (``bag_player --rate 1 --clock``, the node on ``use_sim_time``, so the
-latency the node reports runs from the images' header stamps on the bag's clock; looped
-for ``live_s``): frame sets processed per second, the node's ``first_estimate_s`` and
-``latency_ms.p50/p95`` from its last ``/diagnostics``, and the node's peak RSS
-(``VmHWM``) in each run. The machine is shared: repeat and quote ranges (``--repeat``).
+a live replay of issue 14's case (``LIVE_SEQUENCE``, a 16 s walk played once by
+``bag_player --rate 1 --clock`` into a node already up, on ``use_sim_time``, so the latency
+it reports runs from the images' header stamps on the bag's clock): frame sets processed
+per second, the node's ``first_estimate_s``, ``latency_ms.p50/p95`` and ``step_ms`` from
+its last ``/diagnostics``, the player's and the node's CPU seconds, and the node's peak
+RSS (``VmHWM``) in each run. The machine is shared: repeat and quote ranges (``--repeat``).
 """
 
 from __future__ import annotations
