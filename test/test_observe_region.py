@@ -88,3 +88,15 @@ def test_region_around_grows_rounds_outwards_and_clips():
     a, b = obs.observe(image), obs.observe(image, (0, 0, 60, 40))
     np.testing.assert_array_equal(a.foreground_map, b.foreground_map)
     np.testing.assert_array_equal(a.colour, b.colour)
+
+
+@pytest.mark.parametrize("region", [(656, 0, 656, 490), (0, 490, 656, 490), (700, 10, 800, 20)])
+def test_empty_region_gives_background_maps(region):
+    # The body's extent projected off one side of a camera's image: region_around clips
+    # it to an empty box, whose maps are all background.
+    rng = np.random.default_rng(5)
+    empty = [rng.integers(0, 256, (490, 656, 3), dtype=np.uint8) for _ in range(3)]
+    obs = Observer("C1", ObserveConfig(), empty).observe(empty[0], region)
+    assert obs.shape == (490, 656)
+    assert not obs.foreground.any() and not obs.foreground_map.any()
+    assert (obs.colour == NO_LABEL).all() and not obs.foreground_integral.any()

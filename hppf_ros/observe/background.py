@@ -84,6 +84,8 @@ def remove_small_blobs(mask: np.ndarray, min_px: int, keep_largest: bool = False
     ``keep_largest`` only the largest surviving component is kept (the toolbox option).
     """
     mask = np.ascontiguousarray(mask, dtype=np.uint8) if mask.dtype != np.uint8 else mask
+    if mask.size == 0:  # an empty region (OpenCV refuses empty arrays)
+        return np.zeros(mask.shape, np.uint8)
     # Areas by histogram: cv2.connectedComponentsWithStats costs 3x more for stats we ignore.
     count, labels = cv2.connectedComponents(mask, connectivity=4, ltype=cv2.CV_32S)
     # Up to 256 labels (the usual case: a person and some noise specks) the labels fit in
@@ -279,6 +281,8 @@ class GaussianBackground:
             c0, r0, c1, r1 = region
             window = (slice(r0, r1), slice(c0, c1))
             image = image[window]
+        if image.size == 0:  # a region off the image's side (OpenCV refuses empty arrays)
+            return np.zeros(image.shape[:2], np.uint8)
         if self.n_sets == 1:
             d = cv2.subtract(image, self._mean255[0][window], dtype=cv2.CV_32F)
             cv2.multiply(d, d, dst=d)
