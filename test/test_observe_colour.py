@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 import pytest
 
+from hppf_ros.likelihood.jit import HAVE_NUMBA
 from hppf_ros.observe.colour import (
     NO_LABEL,
     ColourQuantiser,
@@ -40,6 +41,26 @@ def test_hsv_and_rgb_labels_match_the_formula():
     q = ColourQuantiser("rgb", [4, 4, 4])
     want = ((rgb[..., 0] // 64) * 4 + rgb[..., 1] // 64) * 4 + rgb[..., 2] // 64
     np.testing.assert_array_equal(q.labels(img), want)
+
+
+@pytest.mark.parametrize("space", ["hsv", "rgb"])
+@pytest.mark.parametrize("use_numba", [False, True])
+def test_region_labels_are_the_frame_labels_there_and_no_label_elsewhere(space, use_numba):
+    if use_numba and not HAVE_NUMBA:
+        pytest.skip("numba is not available (or HPPF_NO_NUMBA is set)")
+    rng = np.random.default_rng(14)
+    img = rng.integers(0, 256, (49, 65, 3), dtype=np.uint8)
+    q = ColourQuantiser(space, [8, 4, 4])
+    want = q.labels(img, use_numba=False)
+    np.testing.assert_array_equal(q.labels(img, use_numba=use_numba), want)
+    for r0, r1, c0, c1 in [(3, 40, 7, 50), (0, 49, 0, 1), (48, 49, 64, 65), (5, 5, 9, 30)]:
+        crop = img[r0:r1, c0:c1]  # a strided view, as an observation's region is
+        got = q.labels(crop, (49, 65), (r0, c0), use_numba=use_numba)
+        assert got.dtype == np.int16 and got.shape == (49, 65)
+        np.testing.assert_array_equal(got[r0:r1, c0:c1], want[r0:r1, c0:c1])
+        inside = np.zeros(got.shape, bool)
+        inside[r0:r1, c0:c1] = True
+        assert (got[~inside] == NO_LABEL).all()
 
 
 def test_red_does_not_straddle_the_hue_wrap():

@@ -45,10 +45,12 @@ def _body_box(labels):
     return cols.min(), rows.min(), cols.max(), rows.max()
 
 
-@pytest.mark.parametrize("model", ["gaussian", "adaptive"])
-def test_region_maps_are_the_full_frame_maps_inside_and_background_outside(frames, model):
+@pytest.mark.parametrize(("model", "sigma_px"), [("gaussian", 2.0), ("adaptive", 2.0),
+                                                 ("gaussian", 0.0)])
+def test_region_maps_are_the_full_frame_maps_inside_and_background_outside(frames, model,
+                                                                            sigma_px):
     empty, image, labels = frames
-    cfg = ObserveConfig(adaptive_warmup_frames=3)
+    cfg = ObserveConfig(adaptive_warmup_frames=3, foreground_blur_sigma_px=sigma_px)
 
     def observer():
         obs = Observer("C1", cfg, empty if model == "gaussian" else None)

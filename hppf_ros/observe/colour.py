@@ -27,7 +27,8 @@ clothing apart. ``rgb`` quantises the three channels evenly instead.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import functools
+from collections.abc import Callable, Sequence
 
 import cv2
 import numpy as np
@@ -73,15 +74,58 @@ class ColourQuantiser:
             lut[0, :, k] = np.minimum(np.floor(shifted * n / rng), n - 1) * stride
         self._lut = lut
 
-    def labels(self, image: np.ndarray) -> np.ndarray:
-        """Bin index per pixel, ``(H, W)`` int16 in ``[0, n_bins)``."""
+    def labels(self, image: np.ndarray, frame_hw: tuple[int, int] | None = None,
+               origin_rc: tuple[int, int] = (0, 0), use_numba: bool | None = None
+               ) -> np.ndarray:
+        """Bin index per pixel, int16 in ``[0, n_bins)``: ``(H, W)`` for an ``(H, W, 3)`` image.
+
+        With ``frame_hw``, ``image`` is a region of a ``frame_hw (H, W)`` frame whose top
+        left pixel is at ``origin_rc (row, col)``: the labels are written there into an
+        ``(H, W)`` map that is ``NO_LABEL`` elsewhere (an observation's region).
+        """
+        height, width = image.shape[:2]
+        frame_hw = (height, width) if frame_hw is None else frame_hw
+        r0, c0 = origin_rc
+        out = np.full(frame_hw, NO_LABEL, np.int16)
+        if not image.size:
+            return out
         converted = cv2.cvtColor(image, cv2.COLOR_RGB2HSV) if self.space == "hsv" else image
+        kernel = _label_kernel(use_numba)
+        if kernel is not None:
+            kernel(converted, self._lut[0], r0, c0, out)
+            return out
         parts = cv2.LUT(converted, self._lut)
         # Two saturating int16 adds of the split channels (sums < 32768 by construction):
         # faster than cv2.transform's float channel sum (docs/likelihood.md).
         b0, b1, b2 = cv2.split(parts)
         cv2.add(b0, b1, dst=b0)
-        return cv2.add(b0, b2, dst=b0)
+        out[r0:r0 + height, c0:c0 + width] = cv2.add(b0, b2, dst=b0)
+        return out
+
+
+def _label_loops(converted: np.ndarray, lut: np.ndarray, r0: int, c0: int,
+                 out: np.ndarray) -> None:
+    """The look-up and channel sum of :meth:`ColourQuantiser.labels`, at ``(r0, c0)`` of ``out``.
+
+    Compiled, one pass instead of OpenCV's look-up, split, two adds and the copy into the
+    frame, each with its own int16 temporaries (docs/throughput.md).
+    """
+    height, width = converted.shape[:2]
+    for i in range(height):
+        for j in range(width):
+            out[r0 + i, c0 + j] = (lut[converted[i, j, 0], 0] + lut[converted[i, j, 1], 1]
+                                   + lut[converted[i, j, 2], 2])
+
+
+@functools.cache
+def _label_kernel(use_numba: bool | None) -> Callable[..., None] | None:
+    """The compiled :func:`_label_loops`, or None for the OpenCV path (``likelihood.jit``).
+
+    Imported on first use: ``hppf_ros.likelihood`` imports this package.
+    """
+    from hppf_ros.likelihood.jit import compile_loops, use_compiled
+
+    return compile_loops(_label_loops) if use_compiled(use_numba, "colour labels") else None
 
 
 def histograms(labels: np.ndarray, n_bins: int, valid: np.ndarray | None = None) -> np.ndarray:

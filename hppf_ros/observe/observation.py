@@ -59,7 +59,7 @@ from hppf_ros.observe.background import (
     log10_risk_for,
     remove_small_blobs,
 )
-from hppf_ros.observe.colour import NO_LABEL, ColourQuantiser
+from hppf_ros.observe.colour import ColourQuantiser
 from hppf_ros.observe.edges import grey, non_edges, proximity
 from hppf_ros.observe.errors import ObserveError
 
@@ -220,17 +220,14 @@ class Observer:
         ready = self.model.ready
         raw = self.model.foreground(image, region)
         mask = remove_small_blobs(raw, cfg.min_blob_px, cfg.keep_largest_blob)
-        fg_map = mask.astype(np.float32)
-        if cfg.foreground_blur_sigma_px > 0 and fg_map.size:
-            fg_map = cv2.GaussianBlur(
-                fg_map, (0, 0), cfg.foreground_blur_sigma_px, borderType=cv2.BORDER_REPLICATE
-            )
-        crop = image if region is None else image[region[1]:region[3], region[0]:region[2]]
-        colour = self.quantiser.labels(crop) if crop.size else np.empty(crop.shape[:2], np.int16)
+        fg_map = np.zeros((height, width), np.float32)
+        window = (slice(None), slice(None)) if region is None else (
+            slice(region[1], region[3]), slice(region[0], region[2]))
+        _blur_into(mask, cfg.foreground_blur_sigma_px, fg_map[window])
+        colour = self.quantiser.labels(image[window], (height, width),
+                                       (window[0].start or 0, window[1].start or 0))
         if region is not None:
-            mask = _embed(mask, (height, width), region, 0)
-            fg_map = _embed(fg_map, (height, width), region, 0)
-            colour = _embed(colour, (height, width), region, NO_LABEL)
+            mask = _embed(mask, (height, width), region)
         integral = cv2.integral(mask, sdepth=cv2.CV_32S)
         return Observation(
             camera=self.camera,
@@ -244,10 +241,24 @@ class Observer:
         )
 
 
-def _embed(values: np.ndarray, shape: tuple[int, int], region: Region,
-           fill: float | int) -> np.ndarray:
-    """A full ``shape`` map of ``fill`` with ``values`` (the region's map) at ``region``."""
-    out = np.full(shape, fill, values.dtype) if fill else np.zeros(shape, values.dtype)
+def _blur_into(mask: np.ndarray, sigma_px: float, out: np.ndarray) -> None:
+    """``out`` (float32, the mask's shape) = ``mask`` blurred by a Gaussian of ``sigma_px``.
+
+    Written in place: ``out`` is the region's window of the full-frame map, which saves
+    the region-sized map and its copy into the frame (docs/throughput.md).
+    """
+    if sigma_px <= 0 or not mask.size:
+        out[...] = mask
+        return
+    blurred = cv2.GaussianBlur(mask.astype(np.float32), (0, 0), sigma_px, dst=out,
+                               borderType=cv2.BORDER_REPLICATE)
+    if not np.shares_memory(blurred, out):  # OpenCV could not write the view itself
+        out[...] = blurred
+
+
+def _embed(values: np.ndarray, shape: tuple[int, int], region: Region) -> np.ndarray:
+    """A full ``shape`` map of zeros with ``values`` (the region's map) at ``region``."""
+    out = np.zeros(shape, values.dtype)
     c0, r0, c1, r1 = region
     out[r0:r1, c0:c1] = values
     return out
