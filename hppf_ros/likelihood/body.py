@@ -173,7 +173,6 @@ def _covered_last(fp: Footprints, ids: np.ndarray, uv: np.ndarray) -> np.ndarray
     return ~covered_points_last(fp, ids, uv[..., 0], uv[..., 1])
 
 
-
 def rigid_points(rot: np.ndarray, org: np.ndarray | None, local: np.ndarray,
                  dtype: np.dtype | type | None = None) -> np.ndarray:
     """``R x + o`` of every part's local points: ``(P, K, N, 3)``.
