@@ -167,6 +167,23 @@ class ShutdownRequest:
         return self.reason or ""
 
 
+def _executor() -> Any:
+    """The events executor where rclpy has it (Kilted; Jazzy from 7.1.4), else the single one.
+
+    The events executor dispatches from C++ as the middleware signals each message; the
+    single-threaded executor rebuilds and scans a wait set in Python for every message and
+    timer, which on a node receiving four cameras' images and calibrations took most of a
+    core and the GIL from the tracking thread (docs/throughput.md, "Executor").
+    """
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:  # pragma: no cover - depends on the ROS distribution
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor()
+    return EventsExecutor()
+
+
 class Spinner:
     """Spins ``nodes`` in a thread of their own, so the main thread stays free to see signals.
 
@@ -176,11 +193,9 @@ class Spinner:
     """
 
     def __init__(self, nodes: Sequence[Any], stop: ShutdownRequest) -> None:
-        from rclpy.executors import SingleThreadedExecutor
-
         self._stop = stop
         self._error: BaseException | None = None
-        self.executor = SingleThreadedExecutor()
+        self.executor = _executor()
         for node in nodes:
             self.executor.add_node(node)
         self._leaving = threading.Event()
