@@ -52,3 +52,18 @@ def _stop_leftover_processes():
     ros_testing = sys.modules.get("ros_testing")
     if ros_testing is not None:
         ros_testing.Process.stop_leftovers()
+
+
+#: Test files that take tens of seconds each (real ROS processes over DDS, benchmarks'
+#: subprocesses, linters over the tree), by name prefix: collected first, so that the two
+#: xdist workers (``--dist loadfile`` hands out files in collection order) start on them
+#: and end on the short files instead of one worker finishing a long file alone.
+LONG_FILES = ("test_ros_", "test_bench_", "test_demo", "test_flake8", "test_cli_refusals")
+
+
+def pytest_collection_modifyitems(items):
+    """Long files first, every file's tests kept together and in their order."""
+    def long_first(item):
+        return 0 if os.path.basename(str(item.fspath)).startswith(LONG_FILES) else 1
+
+    items.sort(key=long_first)
