@@ -453,6 +453,8 @@ class BagPlayer:
                                           qos.OUTPUT_QOS)
         self.frame_sets_published = 0
         self.lockstep_timeouts = 0
+        #: topic -> messages the middleware refused to publish (warned once per topic)
+        self.publish_failures: dict[str, int] = {}
         #: frame sets published without some of their messages (damaged regions)
         self.frame_sets_damaged = 0
         #: messages of the replayed topics skipped in damaged regions (None: unknown)
@@ -561,9 +563,27 @@ class BagPlayer:
             self.messages_lost = (None if lost is None or self.messages_lost is None
                                   else self.messages_lost + lost)
 
+    def _publish(self, topic: str, raw: bytes) -> None:
+        """Publish one message; one the middleware refuses is counted and skipped.
+
+        Fast DDS can refuse a publication while a subscriber leaves (seen as ``RCLError:
+        cannot publish data`` when a tracker node was stopped mid-replay); the replay goes on
+        for the subscribers that remain.
+        """
+        from rclpy._rclpy_pybind11 import RCLError
+
+        try:
+            self.publishers[topic].publish(raw)
+        except RCLError as err:
+            count = self.publish_failures.get(topic, 0)
+            self.publish_failures[topic] = count + 1
+            if count == 0:
+                self.log.warning(f"{topic}: a message could not be published ({err}); "
+                                 f"skipped, the replay goes on")
+
     def _play_group(self, group: Group) -> None:
         for topic, raw in group.messages:
-            self.publishers[topic].publish(raw)
+            self._publish(topic, raw)
         self._wait_for_acks({t for t, _ in group.messages} & self._latched)
         if group.is_frame_set and group.damaged:
             self.frame_sets_damaged += 1  # the tracker may never answer it: not waited for
@@ -602,6 +622,8 @@ class BagPlayer:
         self.log.info(f"{self.source.path}: {self.frame_sets_published} frame set(s) "
                       f"replayed, {self.lockstep_timeouts} lockstep timeout(s)"
                       + self._damage_summary()
+                      + "".join(f"; {n} message(s) on {t} not published"
+                                for t, n in self.publish_failures.items())
                       + (f"; stopped by {self.stop.reason}" if self.stop.requested else ""))
         self.stop.sleep(self.args.linger)  # reliable and latched data reach slow joiners
 
