@@ -60,6 +60,7 @@ hppf_tracker:
       - head
       - left_leg
       - right_leg
+      velocity_reference: 0.0
     filter:
       survival: 0.8
       velocity_gain: 1.0

@@ -271,6 +271,9 @@ class MotionConfig:
     partition in ``velocity_partitions`` also moves its angles by the estimates' mean
     change over the last ``velocity_frames`` frames with ``velocity_probability`` (fast
     turns and punches outrun the diffusion; ``hppf_ros.motion.switching``).
+    ``velocity_reference`` r0 > 0 scales that share by the partition's speed: the full
+    ``velocity_probability`` once a column moves by r0 diffusion sds per frame, less in
+    proportion below (a slow limb keeps still particles); 0 = the fixed share.
     """
 
     clusters: int = _leaf(
@@ -314,6 +317,10 @@ class MotionConfig:
         list(PARTITIONS),
         "Partitions whose diffused particles may move by the angular velocity.",
         choices=PARTITIONS, distinct=True)
+    velocity_reference: float = _leaf(
+        0.0, "Speed r0 [diffusion sds per frame] at which a partition's velocity share "
+        "reaches velocity_probability (less in proportion below); 0 = a fixed share.",
+        low=0.0, high=100.0)
 
 
 @dataclasses.dataclass

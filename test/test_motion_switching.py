@@ -230,3 +230,88 @@ def test_angular_velocity_off_outside_its_partitions_and_for_column_nudges(parti
     np.testing.assert_allclose(shift, 0.2)
     with pytest.raises(ValueError, match="velocity_probability"):
         MotionModel(None, _cfg(velocity_probability=-0.1))
+
+
+def test_velocity_share_by_speed_in_diffusion_sigmas():
+    # arms diffuse by 0.1 rad per frame: with r0 = 1 the full share 0.8 is reached at
+    # 0.1 rad per frame, half of it at 0.05
+    mm = MotionModel(None, _cfg(velocity_probability=0.8, velocity_reference=1.0,
+                                diffusion_arm_rad=0.1, diffusion_yaw_rad=0.05))
+    arm = PARTITION_INDEX["right_arm"]
+    v = np.zeros(N_PARAMS)
+    assert mm.velocity_share(v, arm) == 0.0                       # a still arm: none
+    v[PARAM_INDEX["right_elbow_flexion"]] = 0.05
+    assert mm.velocity_share(v, arm) == pytest.approx(0.4)
+    v[PARAM_INDEX["right_shoulder_flexion"]] = -0.02              # the fastest column counts
+    assert mm.velocity_share(v, arm) == pytest.approx(0.4)
+    v[PARAM_INDEX["right_elbow_flexion"]] = 0.3                   # a punch: capped at 0.8
+    assert mm.velocity_share(v, arm) == pytest.approx(0.8)
+    # the torso: a 0.01 rad per frame turn of the 0.05 rad yaw sigma is a fifth
+    v[PARAM_INDEX["body_yaw"]] = 0.01
+    assert mm.velocity_share(v, PARTITION_INDEX["torso"]) == pytest.approx(0.16)
+    # r0 = 2 halves every ratio; per-particle velocities give a share per particle
+    mm2 = MotionModel(None, _cfg(velocity_probability=0.8, velocity_reference=2.0))
+    per = np.zeros((3, N_PARAMS))
+    per[:, PARAM_INDEX["right_elbow_flexion"]] = [0.0, 0.1, 0.5]
+    np.testing.assert_allclose(mm2.velocity_share(per, arm), [0.0, 0.4, 0.8])
+    # a column without diffusion is fast as soon as it moves; r0 = 0 is the fixed share
+    still = MotionModel(None, _cfg(velocity_probability=0.8, velocity_reference=1.0,
+                                   diffusion_arm_rad=0.0))
+    assert still.velocity_share(v, arm) == 0.8
+    assert still.velocity_share(np.zeros(N_PARAMS), arm) == 0.0
+    assert MotionModel(None, _cfg(velocity_probability=0.8)).velocity_share(v, arm) == 0.8
+
+
+def test_share_by_speed_moves_that_fraction_of_the_particles():
+    # the elbow bends at 0.4 rad per frame, 4 arm sigmas: r0 = 8 gives half of 0.6
+    h = _turning_history(0.2)
+    cfg = dict(velocity_probability=0.6, diffusion_arm_rad=0.1)
+    by_speed = MotionModel(None, _cfg(velocity_reference=8.0, **cfg))
+    off = MotionModel(None, _cfg(**{**cfg, "velocity_probability": 0.0}))
+    p = np.zeros((4000, N_PARAMS))
+    col = PARAM_INDEX["right_elbow_flexion"]
+    shift = (by_speed.propagate(p, "right_arm", h, np.random.default_rng(2))[:, col]
+             - off.propagate(p, "right_arm", h, np.random.default_rng(2))[:, col])
+    moved = np.isclose(shift, 0.4)
+    assert np.all(moved | np.isclose(shift, 0.0, atol=1e-12))
+    assert 0.276 < moved.mean() < 0.324                  # binomial(4000, 0.3): +-0.022 at 3 sd
+
+
+def test_share_by_speed_keeps_the_draws_and_a_tracker_run_is_deterministic(particles):
+    from hppf_ros import pipeline
+    from hppf_ros.config import TrackerConfig
+    from hppf_ros.data.humaneva import HumanEvaSequence
+    from hppf_ros.data.synth.cache import default_sequence
+    from hppf_ros.session import TrackSession
+
+    # a tiny r0 gives every moving partition the full share: the same draws and moves as
+    # the fixed share (r0 = 0), so adding the option changed nothing with it off
+    h = _turning_history(0.2)
+    fixed = MotionModel(None, _cfg(velocity_probability=0.5))
+    tiny = MotionModel(None, _cfg(velocity_probability=0.5, velocity_reference=1e-9))
+    for part in ("torso", "right_arm"):
+        np.testing.assert_array_equal(
+            tiny.propagate(particles, part, h, np.random.default_rng(4)),
+            fixed.propagate(particles, part, h, np.random.default_rng(4)))
+
+    seq = HumanEvaSequence(default_sequence(), "S2", "Combo", 1)
+
+    def track(reference: float) -> np.ndarray:
+        config = TrackerConfig(particles=40, seed=3)
+        config.motion.velocity_reference = reference
+        session = TrackSession(config, init_source="ground_truth", body_id="b0")
+        for cam in seq.camera_names:
+            session.set_background(cam, list(seq.background(cam)))
+        result = pipeline.run(session, (seq.frame_set(f) for f in seq.frame_ids[::3][:5]))
+        return np.array([s.estimate.params for s in result.steps])
+
+    by_speed = track(1.0)
+    np.testing.assert_array_equal(by_speed, track(1.0))          # same seed, same estimates
+    np.testing.assert_array_equal(track(0.0), track(1e-9))       # r0 = 0 is the fixed share
+    assert not np.array_equal(by_speed, track(0.0))              # and the option acts
+
+
+def test_velocity_reference_refused_when_negative_or_not_finite():
+    for bad in (-0.5, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match=r"^motion\.velocity_reference: .*got"):
+            MotionModel(None, _cfg(velocity_reference=bad))

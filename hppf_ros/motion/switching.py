@@ -57,7 +57,15 @@ turns and, held out, no punches. It is a per-particle mixture, not a drift of ev
 particle: the particles that keep still (and the AP predictions) remain, so a wrong
 velocity estimate cannot carry the whole cloud away (a drift of every particle's heading
 ran away into a turn, docs/filters.md). The root position is left out: the filters already
-move it by its velocity (``filter.velocity_gain``). Measured: docs/accuracy.md.
+move it by its velocity (``filter.velocity_gain``).
+
+Share by speed (``velocity_reference`` r0 > 0): the share is then ``velocity_probability
+* min(1, max_c |v_c| / (r0 sigma_c))`` over the partition's columns ``c`` (``sigma`` the
+diffusion's sd), per partition and frame. A fixed share is a compromise: the punch's arms
+(several sigma per frame) want more particles moved, the walk's slow limbs fewer (a moved
+particle of a limb that is nearly still is a particle spent on a noisy velocity), and one
+number could not serve both. Scaling by the speed in sigma units gives a fast limb the
+full share and a still one almost none. Measured: docs/accuracy.md.
 """
 
 from __future__ import annotations
@@ -163,6 +171,10 @@ class MotionModel:
             value = getattr(self.config, key)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"motion.{key}: expected a probability in [0, 1], got {value}")
+        reference = self.config.velocity_reference
+        if not 0.0 <= reference < np.inf:
+            raise ValueError(f"motion.velocity_reference: expected a speed >= 0 in diffusion "
+                             f"sds per frame (0 = a fixed share), got {reference}")
         self.apm = apm
         self.sigma = diffusion_sigma(self.config)
         self._velocity_parts = frozenset(self.config.velocity_partitions)
@@ -193,6 +205,24 @@ class MotionModel:
         k = min(int(self.config.velocity_frames), h.shape[-2] - 1)
         return np.where(_ANGLE, (h[..., -1, :] - h[..., -1 - k, :]) / k, 0.0)
 
+    def velocity_share(self, velocity: np.ndarray, cols: np.ndarray) -> float | np.ndarray:
+        """Probability that a diffused particle of columns ``cols`` moves by ``velocity``.
+
+        ``velocity``: :meth:`angular_velocity`, ``(24,)`` rad per frame (a float back) or
+        ``(P, 24)`` (a ``(P,)`` share per particle). ``velocity_probability`` itself when
+        ``velocity_reference`` is 0, else that times ``min(1, max_c |v_c| / (r0 sigma_c))``
+        over ``cols`` (a column without diffusion counts as fast once it moves at all).
+        """
+        p_max = self.config.velocity_probability
+        r0 = self.config.velocity_reference
+        if r0 == 0.0:
+            return p_max
+        speed = np.abs(np.asarray(velocity)[..., cols])
+        scale = r0 * self.sigma[cols]
+        ratio = np.divide(speed, scale, out=np.where(speed > 0, np.inf, 0.0), where=scale > 0)
+        share = p_max * np.minimum(1.0, ratio.max(axis=-1))
+        return float(share) if share.ndim == 0 else share
+
     def propagate(self, particles: np.ndarray, part: str | np.ndarray,
                   history: np.ndarray | None, rng: np.random.Generator,
                   diffusion_scale: float = 1.0) -> np.ndarray:
@@ -204,7 +234,8 @@ class MotionModel:
         dtype (float32 or float64) is kept. Draws, in order: ``rng.random(P)`` (switch),
         ``rng.standard_normal((P, n_cols))`` (diffusion), ``rng.random(P)`` (angular
         velocity, only for a named partition of ``velocity_partitions`` with
-        ``velocity_probability > 0`` and two estimates), ``rng.random(P)`` (which BFV set,
+        ``velocity_probability > 0`` and two estimates, whatever :meth:`velocity_share`
+        gives), ``rng.random(P)`` (which BFV set,
         when there are alternatives), then the APM draws per BFV.
         """
         parts = check_params(particles, "particles")
@@ -221,7 +252,7 @@ class MotionModel:
         velocity = self.angular_velocity(history) if isinstance(part, str) \
             and part in self._velocity_parts and self.config.velocity_probability > 0 else None
         if velocity is not None:
-            moving = ~use_ap & (rng.random(n) < self.config.velocity_probability)
+            moving = ~use_ap & (rng.random(n) < self.velocity_share(velocity, cols))
             step[moving] += np.broadcast_to(velocity, (n, N_PARAMS))[moving][:, cols]
         diffuse = ~use_ap[:, None] | ~np.isin(cols, ap_cols)[None, :]
         out[:, cols] = parts[:, cols] + np.where(diffuse, step, 0.0).astype(parts.dtype)
