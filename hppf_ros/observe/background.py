@@ -152,6 +152,40 @@ def check_background_size(camera: str, background_sets: object, size_hw: tuple[i
                 )
 
 
+def _moments(frames: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Per-pixel mean and sample variance (N - 1) of uint8 frames, as floats in [0, 1].
+
+    Sum, sum of squares, mean and variance are accumulated in place in three full-frame
+    float64 arrays (7.7 MB each at 656x490) instead of a new array per operation: the
+    same operations in the same order, so the same numbers, at a third of the peak
+    memory (a tracker node learns the model while tracking; docs/throughput.md).
+    """
+    total = total_sq = None
+    for frame in frames:
+        x = np.asarray(frame).astype(np.float64)
+        x /= 255.0
+        if total is None:
+            total, total_sq = x, x * x
+        else:
+            total += x
+            x *= x
+            total_sq += x
+        del x
+    n = len(frames)
+    mean = total
+    mean /= n
+    if n == 1:
+        return mean, mean * 0.0
+    square = np.multiply(n, mean)
+    square *= mean
+    var = total_sq
+    var -= square
+    del square
+    np.maximum(var, 0.0, out=var)
+    var /= n - 1
+    return mean, var
+
+
 class GaussianBackground:
     """HumanEva's per-pixel Gaussian mixture background model (see the module docstring).
 
@@ -195,9 +229,22 @@ class GaussianBackground:
                 raise ObserveError(f"camera {camera}: background variances must be finite, >= 0")
             var = np.where(var == 0.0, ZERO_VARIANCE, var)
             self._mean255.append(np.ascontiguousarray(np.asarray(m) * 255.0, dtype=np.float32))
-            self._weight.append(np.ascontiguousarray(1.0 / (2.0 * var * 255.0**2), np.float32))
-            offset = -0.5 * np.log(2.0 * math.pi * var).sum(axis=2) - math.log(n_sets)
-            self._offset.append(np.ascontiguousarray(offset - log_threshold, dtype=np.float32))
+            # The same operations as 1 / (2 var 255^2) and -0.5 sum log(2 pi var), in
+            # order (bit-identical), on one scratch array: each full-frame float64
+            # temporary is 7.7 MB at 656x490, and a node learns this model while tracking.
+            scratch = np.multiply(2.0, var)
+            scratch *= 255.0**2
+            np.divide(1.0, scratch, out=scratch)
+            self._weight.append(np.ascontiguousarray(scratch, np.float32))
+            np.multiply(2.0 * math.pi, var, out=scratch)
+            del var
+            np.log(scratch, out=scratch)
+            offset = scratch.sum(axis=2)
+            del scratch
+            offset *= -0.5
+            offset -= math.log(n_sets)
+            offset -= log_threshold
+            self._offset.append(np.ascontiguousarray(offset, dtype=np.float32))
         self._ones = np.ones((1, 3), np.float32)
 
     @classmethod
@@ -214,8 +261,6 @@ class GaussianBackground:
         means, variances = [], []
         shape = None
         for i, frames in enumerate(sets):
-            total = None
-            total_sq = None
             for j, frame in enumerate(frames):
                 frame = np.asarray(frame)
                 if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
@@ -230,12 +275,7 @@ class GaussianBackground:
                         f"camera {camera}: background set {i} frame {j} is {frame.shape}, "
                         f"expected {shape} like the first frame"
                     )
-                x = frame.astype(np.float64) / 255.0
-                total = x if total is None else total + x
-                total_sq = x * x if total_sq is None else total_sq + x * x
-            n = len(frames)
-            mean = total / n
-            var = np.maximum(total_sq - n * mean * mean, 0.0) / (n - 1) if n > 1 else mean * 0.0
+            mean, var = _moments(frames)
             means.append(mean)
             variances.append(var)
         return cls(means, variances, log10_risk, camera)
