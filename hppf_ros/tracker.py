@@ -36,8 +36,9 @@ lower on an empty view either (the room's own edges and colours still "support" 
 measured 0.07-0.10 on empty views against 0.08-0.16 while tracking). The tracker's
 confidence is therefore ``G`` of the estimate, per camera (its C-th root, G being a product
 over the C cameras), times the *foreground support*: the share of points along the
-estimate's bones (joints and bone midpoints, every camera) that land on the foreground
-mask. An empty view gives 0. When it stays below
+estimate's bones (joints and bone midpoints) that land on the foreground mask, in the
+camera where that share is least (of those that see the body). An empty view gives 0, and
+so does an estimate that slid along one camera's ray off the subject. When it stays below
 ``filter.lost_confidence`` for ``filter.lost_frames`` consecutive frame sets the estimate
 is flagged ``lost``; the caller decides how to :meth:`Tracker.reinitialise`.
 
@@ -56,7 +57,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from hppf_ros.config import TrackerConfig, check_config
-from hppf_ros.detect.detector import foreground_support
+from hppf_ros.detect.detector import weakest_camera_support
 from hppf_ros.errors import HppfError
 from hppf_ros.estimate import Estimate
 from hppf_ros.filters import make_filter
@@ -350,9 +351,9 @@ class Tracker:
             lost=self.low_confidence_frames >= self.config.filter.lost_frames)
 
     def foreground_support(self, joints15: np.ndarray, frame_set: FrameSet) -> float:
-        """Share of the skeleton's points on foreground (:func:`detect.foreground_support`)."""
-        return foreground_support(joints15, [v.camera for v in frame_set.views],
-                                  self._observations)
+        """The skeleton's foreground share, weakest camera (:func:`weakest_camera_support`)."""
+        return weakest_camera_support(joints15, [v.camera for v in frame_set.views],
+                                      self._observations)
 
     def action_primitives(self, params: np.ndarray) -> dict[str, int]:
         """Cluster id the estimate matches, per BFV (empty without a model or history)."""

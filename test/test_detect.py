@@ -39,8 +39,10 @@ from hppf_ros.detect import (
     MotionHeading,
     ProportionError,
     bone_lengths,
+    foreground_support,
     shape_from_stature,
     stature_from_hull_top,
+    weakest_camera_support,
 )
 from hppf_ros.detect.shape_refine import ShapeRefineSettings
 from hppf_ros.evaluate import error_3d
@@ -141,6 +143,28 @@ def test_an_empty_room_gives_no_candidate(sequence, tracker, detector):
     for frame in sequence.frame_ids[:30:10]:
         found = detector.detect(tracker.observe(_blank(sequence, frame)))
         assert found.candidates == [] and found.blobs == []
+
+
+def test_support_of_a_skeleton_slid_along_one_cameras_ray(sequence, tracker):
+    """The tracker's confidence reads the weakest camera: the mean misses a ray slide."""
+    fs = sequence.frame_set(sequence.frame_ids[30])
+    obs = tracker.observe(fs)
+    cameras = [v.camera for v in fs.views]
+    gt = fs.ground_truth
+    # measured: 0.76-0.95 per camera at the truth
+    assert weakest_camera_support(gt, cameras, obs) > 0.7
+    assert foreground_support(gt, cameras, obs) > 0.8
+    # 1 m towards each camera along its ray through the pelvis: that camera still sees
+    # the skeleton on the subject (0.48-0.75), the others mostly on the floor
+    for camera in cameras:
+        towards = camera.centre - gt[0]
+        slid = gt + 1.0 * towards / np.linalg.norm(towards)
+        # measured: mean 0.19-0.21, weakest 0.0
+        assert foreground_support(slid, cameras, obs) > 0.15
+        assert weakest_camera_support(slid, cameras, obs) < 0.02
+    # a camera that sees fewer than half the points does not judge
+    far = gt + np.array([30.0, 0.0, 0.0])
+    assert weakest_camera_support(far, cameras, obs) == 0.0
 
 
 def test_proportions_scale_with_stature():

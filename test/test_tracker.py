@@ -182,6 +182,28 @@ def test_without_reacquire_a_loss_is_reported_and_the_filter_goes_on(sequence):
     assert {s.body_id for s in steps} == {"b0"}
 
 
+def test_a_starved_tracker_that_slid_off_the_walker_is_declared_lost(sequence):
+    """Every 7th frame set (a node starved to 3 per second): the walker is lost and said so.
+
+    The estimate slides along one camera's ray, where that camera still sees it on the
+    subject; the confidence reads the weakest camera, so the slide counts as low.
+    """
+    session = make_session(sequence, particles=200, seed=0)
+    session.reacquire = False
+    lost_frames = session.config.filter.lost_frames
+    frames = sequence.frame_ids[::21][:2 + lost_frames]
+    steps = pipeline.run(session, (sequence.frame_set(f) for f in frames)).steps
+    tracked = steps[1:]
+    errors = [error_3d(sequence.frame_set(s.frame_set.frame).ground_truth,
+                       s.estimate.joints15).mean for s in tracked]
+    # measured: 284-407 mm, confidence 0.02-0.05 (0.06-0.11 with the cameras' mean,
+    # which never declared the loss)
+    assert min(errors) > 200.0
+    assert all(s.estimate.confidence < session.config.filter.lost_confidence for s in tracked)
+    assert [s.estimate.lost for s in tracked] == [False] * (lost_frames - 1) + [True] * 2
+    assert session.counters.track_losses == 1
+
+
 def test_a_jump_back_in_time_is_one_clean_restart(sequence):
     session = make_session(sequence, particles=40, seed=0)
     frames = frames_20fps(sequence, 4)

@@ -30,6 +30,7 @@ from hppf_ros.detect.detector import (
     detect,
     foreground_support,
     pose_library,
+    weakest_camera_support,
 )
 from hppf_ros.detect.hull import Blob, VoxelGrid
 from hppf_ros.detect.proportions import (
@@ -56,4 +57,5 @@ __all__ = [
     "pose_library",
     "shape_from_stature",
     "stature_from_hull_top",
+    "weakest_camera_support",
 ]

@@ -64,7 +64,7 @@ from hppf_ros.model.kinematics import joint_positions
 from hppf_ros.model.params import N_PARAMS, PARAM_INDEX, PARAM_NAMES
 from hppf_ros.model.shape import BodyShape
 from hppf_ros.motion import ActionPrimitiveModel
-from hppf_ros.observe import Observation, sample
+from hppf_ros.observe import Observation, pixel_index, sample
 
 #: Occupied volume (m^3) a blob needs to be a person (the synthetic subject's hull: 0.05-0.10).
 MIN_VOLUME_M3 = 0.03
@@ -350,21 +350,53 @@ class MotionHeading:
         return False, None
 
 
+def _skeleton_points(joints15: np.ndarray) -> np.ndarray:
+    """The joints and the bones' midpoints ``(15 + n_bones, 3)``: what support is read at."""
+    mids = 0.5 * (joints15[_BONES[:, 0]] + joints15[_BONES[:, 1]])
+    return np.concatenate([joints15, mids])
+
+
 def foreground_support(joints15: np.ndarray, cameras: Sequence[Camera],
                        observations: Sequence[Observation]) -> float:
     """Share of the skeleton's points (joints, bone midpoints) on foreground, all cameras.
 
     Read from the blurred foreground maps, so a point just off the silhouette counts
-    partly. 0 when no camera sees any foreground under the skeleton. The tracker's
-    confidence uses the same measure (``Tracker.foreground_support``).
+    partly; a point outside a camera's image counts 0. 0 when no camera sees any
+    foreground under the skeleton. A candidate's confidence uses it.
     """
-    mids = 0.5 * (joints15[_BONES[:, 0]] + joints15[_BONES[:, 1]])
-    points = np.concatenate([joints15, mids])
+    points = _skeleton_points(joints15)
     values = []
     for cam, obs in zip(cameras, observations, strict=True):
         uv, ok = cam.project(points)
         values.append(sample(obs.foreground_map, uv, ok))
     return float(np.clip(np.mean(values), 0.0, 1.0))
+
+
+#: A camera whose image holds fewer of the skeleton's points than this share does not
+#: judge :func:`weakest_camera_support` (a body walking out of one view is not lost).
+SUPPORT_MIN_IN_VIEW = 0.5
+
+
+def weakest_camera_support(joints15: np.ndarray, cameras: Sequence[Camera],
+                           observations: Sequence[Observation]) -> float:
+    """The least, over the cameras that see the skeleton, of its points' foreground share.
+
+    The mean over cameras (:func:`foreground_support`) misses an estimate that has slid
+    along one camera's ray: that camera still sees it on the subject while every other
+    sees it on empty floor (a tracker starved to 3 frame sets per second drifted 1.5 m
+    so, its mean support staying near 0.3). Each camera is judged on the points inside
+    its image (``SUPPORT_MIN_IN_VIEW`` of them at least); 0 when no camera qualifies.
+    """
+    points = _skeleton_points(joints15)
+    least = None
+    for cam, obs in zip(cameras, observations, strict=True):
+        uv, ok = cam.project(points)
+        flat, inside = pixel_index(uv, obs.foreground_map.shape, ok)
+        if inside.mean() < SUPPORT_MIN_IN_VIEW:
+            continue
+        value = float(np.mean(sample(obs.foreground_map, uv, ok)[inside]))
+        least = value if least is None else min(least, value)
+    return float(np.clip(0.0 if least is None else least, 0.0, 1.0))
 
 
 def detect(cameras: Sequence[Camera], observations: Sequence[Observation],
