@@ -245,6 +245,14 @@ def test_bag_qos_follows_rosbag2():
     assert qos.bag_qos([background_qos(25), background_qos(40)]).depth == 40
 
 
+def test_node_inputs_are_the_sensor_data_profile_two_deep():
+    """The node's image readers match what a camera driver offers, with a short queue."""
+    node_qos, sensor = qos.NODE_INPUT_QOS, qos.SENSOR_QOS
+    assert (node_qos.reliability, node_qos.durability, node_qos.history) == (
+        sensor.reliability, sensor.durability, sensor.history)
+    assert (node_qos.depth, sensor.depth) == (2, 5)
+
+
 def test_cdr_header_stamp_matches_rclpy_serialisation():
     msg = fill_message(Image(), image_fields(np.zeros((2, 3, 3), np.uint8), STAMP, "x"))
     assert cdr_header_stamp_ns(serialize_message(msg)) == STAMP

@@ -14,7 +14,8 @@
 
 """QoS profiles of the tracker node and the bag player, in one place (ros-conventions.md 0, 6).
 
-- Camera inputs: the sensor-data profile (best effort, keep last 5). A best-effort reader
+- Camera inputs: the sensor-data profile (best effort, keep last 5; the tracker node's
+  readers keep 2, ``NODE_INPUT_QOS``). A best-effort reader
   matches both reliable and best-effort writers, so the node works with cameras, with
   ``ros2 bag play`` (reliable) and with ``bag_player``; users can switch it to reliable
   through ``qos_overrides.<topic>.subscription.reliability`` (QoSOverridingOptions).
@@ -42,6 +43,18 @@ from rclpy.qos import (
 
 #: Images and camera_info (best effort, keep last 5).
 SENSOR_QOS: QoSProfile = qos_profile_sensor_data
+#: The tracker node's image and camera_info subscriptions: the sensor-data profile kept
+#: two deep. The node tracks only the newest complete frame set (older ones are dropped
+#: in its mailbox), so a deeper reader queue holds nothing it would track; and Fast DDS
+#: keeps every slot of a reader's history as a buffer of the message's size once used:
+#: 5 x 0.96 MB per 656x490 camera, ~16 MB of the node's peak memory with four cameras
+#: (docs/throughput.md). Two slots leave one frame interval (50 ms at 20 fps) for the
+#: executor to take an image before a newer one replaces it.
+NODE_INPUT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=2,
+    reliability=qos_profile_sensor_data.reliability,
+    durability=qos_profile_sensor_data.durability,
+)
 
 
 def reliable(depth: int, latched: bool) -> QoSProfile:

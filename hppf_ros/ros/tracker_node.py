@@ -42,8 +42,9 @@ Inputs per camera (``cameras`` entries are namespaces ``<cam>`` or image topics 
 ``/camera1/color/image_raw``, see ``inputs.camera_input``): the image (``transport.<cam>``:
 raw ``sensor_msgs/Image``, or ``compressed``: ``sensor_msgs/CompressedImage`` on
 ``<image topic>/compressed``, decoded by OpenCV), ``<ns>/camera_info`` beside it (sensor-data
-QoS, overridable with ``qos_overrides.<topic>.subscription.*``), extrinsics from the
-parameters ``extrinsics.<cam>.translation/rotation``, else the latched ``<ns>/extrinsics``
+QoS kept two deep, ``qos.NODE_INPUT_QOS``, overridable with
+``qos_overrides.<topic>.subscription.*``), extrinsics from the parameters
+``extrinsics.<cam>.translation/rotation``, else the latched ``<ns>/extrinsics``
 (geometry_msgs/TransformStamped), else, when tf2_msgs imports, the chain of ``/tf`` and
 ``/tf_static`` transforms from ``world_frame`` to the image's ``header.frame_id``
 (``inputs.TransformTree``). Sets are of the cameras that deliver: a camera that lags
@@ -347,19 +348,19 @@ class TrackerNode(Node):
                 self.create_subscription(
                     Image, cam.transport_topic(transport),
                     lambda m, i=2 * i: self._on_serialized_image(i, m),
-                    qos.SENSOR_QOS, qos_overriding_options=overrides, raw=True)
+                    qos.NODE_INPUT_QOS, qos_overriding_options=overrides, raw=True)
             else:
                 self.create_subscription(
                     CompressedImage, cam.transport_topic(transport),
                     lambda m, i=2 * i: self._on_input(i, m),
-                    qos.SENSOR_QOS, qos_overriding_options=overrides)
+                    qos.NODE_INPUT_QOS, qos_overriding_options=overrides)
             # serialized too: deserialised only when the calibration changes
             self._info_caches[2 * i + 1] = CameraInfoCache(
                 lambda b: deserialize_message(b, CameraInfo))
             self.create_subscription(
                 CameraInfo, cam.info_topic,
                 lambda m, i=2 * i + 1: self._on_serialized_info(i, m),
-                qos.SENSOR_QOS, qos_overriding_options=overrides, raw=True)
+                qos.NODE_INPUT_QOS, qos_overriding_options=overrides, raw=True)
             self.create_subscription(
                 TransformStamped, cam.extrinsics_topic,
                 lambda m, cam=cam: self._on_extrinsics(m, cam),
@@ -554,6 +555,7 @@ class TrackerNode(Node):
             synced, arrived = item
             taken = time.monotonic()
             built = self._frame_set(synced)
+            del item, synced  # the set's CDR buffers: the frame set holds its own pixels
             if built is None:
                 continue
             frame_set, headers = built
