@@ -137,8 +137,21 @@ def test_the_tracker_takes_its_own_profile_over_one_a_parent_shipped(monkeypatch
     assert dds.configure_dds(env, role="tracker") == (f"DDS: shipped profile {tracker} "
                                                       f"(no user profile set)")
     assert env == {"FASTDDS_DEFAULT_PROFILES_FILE": str(tracker),
-                   "HPPF_DDS_SHIPPED_PROFILE": str(tracker)}
+                   "HPPF_DDS_SHIPPED_PROFILE": str(tracker),
+                   "RMW_FASTRTPS_USE_QOS_FROM_XML": "1"}
+    # a process started by the node gets the image profile, without the node's XML QoS
+    assert dds.configure_dds(env) == f"DDS: shipped profile {PROFILE} (no user profile set)"
+    assert env == {"FASTDDS_DEFAULT_PROFILES_FILE": str(PROFILE),
+                   "HPPF_DDS_SHIPPED_PROFILE": str(PROFILE)}
     # the segments: 32 MB for image publishers, 8 MB for the tracker's own writers
     sizes = [int(re.search(r"<segment_size>(\d+)</segment_size>", p.read_text())[1])
              for p in (PROFILE, tracker)]
     assert sizes == [32 * 2**20, 8 * 2**20]
+    # the tracker's readers free each message once taken; its writers keep rmw's defaults
+    text = tracker.read_text()
+    reader = re.search(r"<data_reader .*?</data_reader>", text, re.S)[0]
+    writer = re.search(r"<data_writer .*?</data_writer>", text, re.S)[0]
+    assert "<historyMemoryPolicy>DYNAMIC</historyMemoryPolicy>" in reader
+    assert "<historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>" in writer
+    assert "<kind>SYNCHRONOUS</kind>" in writer
+    assert 'is_default_profile="true"' in reader and 'is_default_profile="true"' in writer

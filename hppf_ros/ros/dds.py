@@ -23,10 +23,11 @@ shared-memory transport a segment large enough for four such images per frame se
 Fast DDS reads ``FASTDDS_DEFAULT_PROFILES_FILE`` when the process creates its first
 participant, so setting it in the process's own environment before ``rclpy.init`` is
 enough: nobody has to export anything. The tracker node takes a profile of its own with a
-smaller segment (:data:`PROFILE_FILES`). The user's own configuration always wins: any
-profile variable, a builtin-transport choice, a ``DEFAULT_FASTDDS_PROFILES.xml`` in the
-working directory (which Fast DDS loads by itself), or another RMW than Fast DDS leaves
-the environment as it is.
+smaller segment and readers that free a message's buffer once it is taken
+(:data:`PROFILE_FILES`, :data:`PROFILE_VARIABLES`). The user's own configuration always
+wins: any profile variable, a builtin-transport choice, a ``DEFAULT_FASTDDS_PROFILES.xml``
+in the working directory (which Fast DDS loads by itself), or another RMW than Fast DDS
+leaves the environment as it is.
 
 A process that applied the shipped profile marks it (:data:`SHIPPED_MARK`), so its child
 processes (``hppf demo`` starts the node and the player) report the profile as the
@@ -62,6 +63,10 @@ FAST_DDS_RMWS = ("rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp")
 #: resident in full from its start (``RssShmem``): the node's at 32 MB was ~24 MB of its
 #: peak memory it did not use.
 PROFILE_FILES = {"images": "fastdds_profile.xml", "tracker": "fastdds_profile_tracker.xml"}
+#: Variables a shipped profile needs beside it, by role. The tracker's profile sets its
+#: readers' history memory policy (a message's buffer freed once taken), which
+#: rmw_fastrtps reads from XML only with ``RMW_FASTRTPS_USE_QOS_FROM_XML=1``.
+PROFILE_VARIABLES = {"images": {}, "tracker": {"RMW_FASTRTPS_USE_QOS_FROM_XML": "1"}}
 
 
 def shipped_profile(role: str = "images") -> Path:
@@ -77,11 +82,13 @@ class DdsChoice:
     description: str
 
 
-def choose_dds(env: Mapping[str, str], cwd: Path, profile: Path) -> DdsChoice:
+def choose_dds(env: Mapping[str, str], cwd: Path, profile: Path,
+               variables: Mapping[str, str] | None = None) -> DdsChoice:
     """Decide, without side effects, whether ``profile`` should be applied in ``env``.
 
     ``cwd`` is the process's working directory (where Fast DDS looks for its default
-    profile file).
+    profile file); ``variables``: what the profile needs set beside it
+    (``PROFILE_VARIABLES``).
     """
     rmw = env.get("RMW_IMPLEMENTATION", "")
     if rmw and rmw not in FAST_DDS_RMWS:
@@ -96,8 +103,17 @@ def choose_dds(env: Mapping[str, str], cwd: Path, profile: Path) -> DdsChoice:
     for name in WORKING_DIRECTORY_PROFILES:
         if (cwd / name).is_file():
             return DdsChoice({}, f"DDS: user profile {cwd / name} (working directory)")
-    return DdsChoice({PROFILE_VARIABLE: str(profile), SHIPPED_MARK: str(profile)},
+    return DdsChoice({PROFILE_VARIABLE: str(profile), SHIPPED_MARK: str(profile),
+                      **(variables or {})},
                      f"DDS: shipped profile {profile} (no user profile set)")
+
+
+def _role_of(profile: Path) -> str | None:
+    """The role whose shipped profile ``profile`` is, if it is one of this package's."""
+    for role in PROFILE_FILES:
+        if profile == shipped_profile(role):
+            return role
+    return None
 
 
 def configure_dds(env: MutableMapping[str, str] | None = None, role: str = "images") -> str:
@@ -115,7 +131,11 @@ def configure_dds(env: MutableMapping[str, str] | None = None, role: str = "imag
     if inherited and target.get(PROFILE_VARIABLE) == inherited \
             and Path(inherited).parent == profile.parent:
         del target[PROFILE_VARIABLE], target[SHIPPED_MARK]
-    choice = choose_dds(target, Path.cwd(), profile)
+        parent_role = _role_of(Path(inherited))
+        for name, value in PROFILE_VARIABLES.get(parent_role or "", {}).items():
+            if target.get(name) == value:  # set with the parent's profile, not by the user
+                del target[name]
+    choice = choose_dds(target, Path.cwd(), profile, PROFILE_VARIABLES[role])
     target.update(choice.set_variables)
     return choice.description
 
