@@ -34,7 +34,7 @@ $(MSGS_STAMP): $(MSGS_SRC) constraints.txt
 
 test: setup
 	$(VENV)/bin/ruff check hppf_ros test msgs
-	$(PY) -m pytest -q -n 2 --dist loadfile test
+	$(PY) -m pytest -q -n 2 --dist loadfile --durations=15 test
 
 # --force replaces only the report/ (and bench/) outputs an earlier run wrote (they carry
 # hppf_ros's mark); anything else of that name is refused, never deleted.
