@@ -162,6 +162,18 @@ def test_peak_rss_is_the_processs_own_not_its_parents():
     assert machine.peak_rss_mb(done.pid) is None
 
 
+def test_memory_by_kind_adds_up_to_the_resident_set():
+    ballast = np.ones(100 * 2**20 // 8)  # 100 MB of anonymous memory, touched
+    mem = machine.memory_mb()
+    assert set(mem) == set(machine.MEMORY_FIELDS)
+    assert mem["RssAnon"] >= 100 * ballast[-1] and mem["VmHWM"] >= mem["VmRSS"]
+    parts = mem["RssAnon"] + mem["RssFile"] + mem["RssShmem"]
+    assert abs(parts - mem["VmRSS"]) <= 0.2  # the kernel's sum, rounded per part
+    done = subprocess.Popen([sys.executable, "-c", "pass"])
+    done.wait()
+    assert machine.memory_mb(done.pid) is None
+
+
 def test_releasing_sequence_drops_only_the_images_already_tracked():
     sequence = open_sequence(default_sequence())
     released = speed.ReleasingSequence(sequence)

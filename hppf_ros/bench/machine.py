@@ -93,6 +93,31 @@ def peak_rss_mb(pid: int | None = None) -> float | None:
     return round(kib * scale, 1)
 
 
+#: The ``/proc/<pid>/status`` lines :func:`memory_mb` reports, by their key there.
+MEMORY_FIELDS = ("VmHWM", "VmRSS", "RssAnon", "RssFile", "RssShmem")
+
+
+def memory_mb(pid: int | None = None) -> dict[str, float] | None:
+    """Process ``pid``'s (default: this one's) memory now, by kind, in MB.
+
+    ``VmHWM`` (the peak, see :func:`peak_rss_mb`), ``VmRSS`` and its parts: ``RssAnon``
+    (heap, arenas, numpy arrays, DDS buffers), ``RssFile`` (mapped libraries and
+    caches) and ``RssShmem`` (shared memory, e.g. Fast DDS segments the process touched),
+    so that a peak can be told apart into what the process allocated and what it
+    mapped. None where ``pid`` is gone or there is no ``/proc``.
+    """
+    try:
+        lines = Path(f"/proc/{pid or 'self'}/status").read_text().splitlines()
+    except OSError:
+        return None
+    out = {}
+    for line in lines:
+        key = line.split(":", 1)[0]
+        if key in MEMORY_FIELDS:
+            out[key] = round(int(line.split()[1]) / 1024.0, 1)
+    return out or None
+
+
 def machine_info() -> dict[str, Any]:
     """JSON-ready description of the machine and the numerical stack."""
     try:

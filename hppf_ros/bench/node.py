@@ -23,7 +23,8 @@ a live replay of issue 14's case (``LIVE_SEQUENCE``, a 16 s walk played once by
 it reports runs from the images' header stamps on the bag's clock): frame sets processed
 per second, the node's ``first_estimate_s``, ``latency_ms.p50/p95`` and ``step_ms`` from
 its last ``/diagnostics``, the player's and the node's CPU seconds, and the node's peak
-RSS (``VmHWM``) in each run. The machine is shared: repeat and quote ranges (``--repeat``).
+RSS (``VmHWM``) in each run, with its memory by kind at the end (``memory_mb``: anonymous,
+file-backed, shared). The machine is shared: repeat and quote ranges (``--repeat``).
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from hppf_ros.bench.machine import machine_info, peak_rss_mb
+from hppf_ros.bench.machine import machine_info, memory_mb, peak_rss_mb
 
 #: A live replay starts this long after the node (its start-up and warm-up are done) [s].
 LIVE_START_S = 6.0
@@ -141,6 +142,7 @@ def node_run(bag: Path, params: Path, cameras: list[str], stamps: list[int],
                             stdout=log_file, stderr=subprocess.STDOUT)
     player_cmd = [*console_script("bag_player"), str(bag)]
     rss: float | None = None
+    memory: dict[str, float] | None = None
     live: dict[str, Any] = {}
     try:
         if lockstep:
@@ -160,6 +162,7 @@ def node_run(bag: Path, params: Path, cameras: list[str], stamps: list[int],
             live["node_cpu_s"] = _cpu_delta(cpu_before, thread_cpu_s(node.pid))
         time.sleep(1.5)  # the node's last steps and a /diagnostics after them
         rss = peak_rss_mb(node.pid)
+        memory = memory_mb(node.pid)
         diag = dict(listener.last)
         number = listener.number
     finally:
@@ -181,7 +184,7 @@ def node_run(bag: Path, params: Path, cameras: list[str], stamps: list[int],
             "dropped": number("frame_sets.dropped"),
             "initialisations": number("initialisations"), "restarts": number("restarts"),
             "backgrounds": {k: v for k, v in diag.items() if k.startswith("background.")},
-            "peak_rss_mb": rss, **live,
+            "peak_rss_mb": rss, "memory_mb": memory, **live,
             "node_log_tail": node_log[-15:] if answered == 0 else []}
 
 
@@ -261,6 +264,14 @@ def live_goals(run: dict[str, Any]) -> dict[str, Any]:
             "p95_met": p95 is not None and p95 <= 2.0 * track_ms}
 
 
+def _kinds(memory: dict[str, float] | None) -> str:
+    """``anon 300 / file 150 / shm 8 MB at the end`` from :func:`memory_mb`'s fields."""
+    if not memory:
+        return "memory by kind unknown"
+    return (f"anon {memory.get('RssAnon')} / file {memory.get('RssFile')} / shm "
+            f"{memory.get('RssShmem')} MB at the end")
+
+
 def text(result: dict[str, Any]) -> str:
     """One line per run: the rates, the ratio, latency and memory."""
     lines = []
@@ -279,7 +290,8 @@ def text(result: dict[str, Any]) -> str:
                      f"goal {goals['rate_target_fps']}), first estimate "
                      f"{live['first_estimate_s']} s, latency p50 {lat['p50']} / p95 "
                      f"{lat['p95']} ms ({live['latency_from']}; node step p50 "
-                     f"{live['step_ms']['p50']} ms), peak RSS {live['peak_rss_mb']} MB, "
+                     f"{live['step_ms']['p50']} ms), peak RSS {live['peak_rss_mb']} MB "
+                     f"({_kinds(live.get('memory_mb'))}), "
                      f"CPU s player {live['player_cpu_s']} / node {live['node_cpu_s']}")
         lines.append(line)
     return "\n".join(lines)
