@@ -42,7 +42,6 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from hppf_ros.errors import HppfError
 from hppf_ros.joints import JOINT_INDEX, JOINT_NAMES, N_JOINTS
@@ -211,6 +210,10 @@ def _residuals_batch(ps: np.ndarray, target: np.ndarray, reference: np.ndarray,
 def _solve(target: np.ndarray, shape: BodyShape, x0: np.ndarray,
            reference: np.ndarray) -> tuple[np.ndarray, float]:
     """One least-squares solve; returns canonical parameters and the worst joint error (m)."""
+    # imported when first used: a node that starts by detection never pays for
+    # scipy.optimize (35-45 MB resident, docs/throughput.md)
+    from scipy.optimize import least_squares
+
     steps = np.vstack([x0[None], x0 + _EPS * np.eye(N_PARAMS)])
 
     def fun(x: np.ndarray) -> np.ndarray:

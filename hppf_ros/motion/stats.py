@@ -35,9 +35,6 @@ import dataclasses
 import warnings
 
 import numpy as np
-from sklearn.decomposition import PCA
-from sklearn.exceptions import ConvergenceWarning
-from sklearn.mixture import GaussianMixture
 
 from hppf_ros.errors import HppfError
 
@@ -178,6 +175,12 @@ def fit_kind(name: str, columns: np.ndarray, first: np.ndarray, nbfv: np.ndarray
     Uses ``min(clusters, N)`` mixture components (the caller reports it); clusters left
     without members after the hard assignment are dropped.
     """
+    # scikit-learn only here: a process that loads a trained model (the node) does not
+    # pay its import (34 MB resident, docs/throughput.md)
+    from sklearn.decomposition import PCA
+    from sklearn.exceptions import ConvergenceWarning
+    from sklearn.mixture import GaussianMixture
+
     n, d, k = first.shape
     if n < 1:
         raise APMError(f"BFV kind {name!r}: no action primitives to train on")
