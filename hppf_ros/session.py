@@ -41,6 +41,13 @@ the demo and the tests, through :func:`hppf_ros.pipeline.run`):
     last attempt's duration of that attempt's stamp is skipped (``detection.busy``), so
     the searching node never falls behind.
 
+A camera that joins while a body is tracked (its calibration or extrinsics arrived after
+the body was initialised on the others) restarts the filter at the last estimate on the
+larger camera set (a step on the cameras it had, then the restart at that estimate), the
+body keeping its id (``cameras_added`` counts it): the tracker
+weighs only the cameras it was initialised with, so without it the camera would stay
+unused, or its frame sets be refused, until the next loss.
+
 A frame set whose stamp lies before the last one is a new sequence (a looping replay, a
 restarted bag): one clean re-initialisation (``restarts`` counts it), never a string of
 track losses from stepping a filter across a jump in time.
@@ -77,7 +84,7 @@ from hppf_ros.errors import HppfError
 from hppf_ros.estimate import Estimate
 from hppf_ros.frame import FrameSet
 from hppf_ros.rep155 import check_body_id, new_body_id
-from hppf_ros.tracker import Tracker
+from hppf_ros.tracker import MIN_VIEWS, Tracker
 
 STATES = ("waiting", "searching", "tracking", "lost", "reacquiring")
 INIT_SOURCES = ("auto", "ground_truth", "pose", "detect")
@@ -95,6 +102,8 @@ class SessionCounters:
     initialisations: int = 0
     track_losses: int = 0
     restarts: int = 0
+    #: restarts at the last estimate because a camera joined (module docstring)
+    cameras_added: int = 0
     skipped: Counter[str] = dataclasses.field(default_factory=Counter)
     #: detection attempts, and the wall time (s) of the last one
     detections: int = 0
@@ -283,6 +292,27 @@ class TrackSession:
         self.counters.shape_refinements += 1
         self.counters.shape_refine_seconds = refined.seconds
 
+    def _cameras_joined(self, frame_set: FrameSet) -> bool:
+        """Whether ``frame_set`` has a camera the tracking body was not initialised with."""
+        return (self.last_estimate is not None
+                and not set(frame_set.camera_names) <= set(self.tracker.camera_names))
+
+    def _add_cameras(self, frame_set: FrameSet) -> Estimate:
+        """Step on the body's own cameras, then restart the filter there on all of them.
+
+        The restart takes the colour references at the new estimate on every camera; with
+        fewer than ``MIN_VIEWS`` of the body's cameras in the set, at the last estimate.
+        """
+        self.counters.cameras_added += 1
+        self._refiner = None
+        order = {name: i for i, name in enumerate(self.tracker.camera_names)}
+        known = sorted((v for v in frame_set.views if v.name in order),
+                       key=lambda v: order[v.name])
+        pose = self.last_estimate.params
+        if len(known) >= min(MIN_VIEWS, len(order)):
+            pose = self.tracker.step(dataclasses.replace(frame_set, views=known)).params
+        return self.tracker.initialise(frame_set, pose, shape=self.tracker.shape)
+
     def _retire_body(self) -> None:
         self.body_id = self._new_id()
         self._new_body = True
@@ -313,6 +343,9 @@ class TrackSession:
             else:
                 estimate = self.tracker.reinitialise(frame_set, pose)
             event = "initialised"
+        elif self._cameras_joined(frame_set):
+            estimate = self._add_cameras(frame_set)
+            source, event = "", "tracked"
         else:
             estimate = self.tracker.step(frame_set)
             source, event = "", "tracked"

@@ -204,6 +204,36 @@ def test_a_starved_tracker_that_slid_off_the_walker_is_declared_lost(sequence):
     assert session.counters.track_losses == 1
 
 
+def test_a_camera_that_joins_late_is_taken_in_and_the_body_keeps_its_id(sequence):
+    """Two cameras' calibrations arrive after the body was initialised on the other two."""
+    session = make_session(sequence, particles=200, seed=0)
+    frames = frames_20fps(sequence, 12)
+
+    def first_two(frame):
+        fs = sequence.frame_set(frame)
+        return dataclasses.replace(fs, views=fs.views[:2])
+
+    frame_sets = ([first_two(f) for f in frames[:4]]
+                  + [sequence.frame_set(f) for f in frames[4:]])
+    steps = pipeline.run(session, frame_sets).steps
+    assert [s.event for s in steps] == ["initialised"] + ["tracked"] * 11
+    assert session.counters.cameras_added == 1 and session.counters.initialisations == 1
+    assert {s.body_id for s in steps} == {"b0"} and not any(s.new_body for s in steps[1:])
+    # from the join on the tracker weighs all four cameras
+    assert session.tracker.camera_names == sequence.frame_set(frames[0]).camera_names
+    joined = [error_3d(sequence.frame_set(s.frame_set.frame).ground_truth,
+                       s.estimate.joints15).mean for s in steps[1:]]
+    # against the same frames tracked on all four cameras from the start
+    full = make_session(sequence, particles=200, seed=0)
+    reference = [error_3d(sequence.frame_set(s.frame_set.frame).ground_truth,
+                          s.estimate.joints15).mean
+                 for s in pipeline.run(full, [sequence.frame_set(f) for f in frames]).steps[1:]]
+    # measured: 26-44 mm from the join on (mean 34.8), the four-camera run 35-47 (40.7);
+    # two cameras before it 27-31 mm (the walk's easy start)
+    assert max(joined) < 70.0
+    assert np.mean(joined[3:]) < np.mean(reference[3:]) + 10.0
+
+
 def test_a_jump_back_in_time_is_one_clean_restart(sequence):
     session = make_session(sequence, particles=40, seed=0)
     frames = frames_20fps(sequence, 4)

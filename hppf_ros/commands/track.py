@@ -222,6 +222,7 @@ def summarise(result: Any, session: Any, extra: dict[str, Any]) -> dict[str, Any
         **result.scores().as_dict(),
         "initialisations": counters.initialisations,
         "track_losses": counters.track_losses,
+        "cameras_added": counters.cameras_added,
         "skipped": dict(counters.skipped),
         "steps": rows,
     }

@@ -147,6 +147,7 @@ def values(s: NodeSnapshot) -> list[tuple[str, str]]:
         ("initialisations", str(c.initialisations)),
         ("track_losses", str(c.track_losses)),
         ("restarts", str(c.restarts)),
+        ("cameras_added", str(c.cameras_added)),
         *s.times,
         ("first_estimate_s", f"{s.first_estimate_s:.3f}" if s.first_estimate_s is not None
          else "nan"),
