@@ -160,25 +160,38 @@ def test_worst_stretch_and_condition_goals():
     assert not stretch["met"] and stretch["gap"] == "5.0 mm"
 
 
-def test_long_walk_joins_the_root_path_and_stays_in_the_room():
-    from hppf_ros.data.clips import concatenate_clips, load_clip
+def test_long_walk_joins_the_root_path_and_the_gait_and_stays_in_the_room():
+    from hppf_ros.data.clips import concatenate_clips, load_clip, phase_start
 
-    names = accuracy.LONG_SEQUENCES["walking-long"][0]
+    names, turn_deg, turn_s, match_s = accuracy.LONG_SEQUENCES["walking-long"]
     clips = [load_clip(n) for n in names]
-    joined = concatenate_clips(clips, "walking-long",
-                               *accuracy.LONG_SEQUENCES["walking-long"][1:])
+    joined = concatenate_clips(clips, "walking-long", turn_deg, turn_s, match_s)
     assert joined.seconds >= 15.0
+    # each later walk starts where its gait goes on from the previous one's end
+    starts = [0] + [phase_start(a, b, match_s) for a, b in zip(clips, clips[1:])]
+    assert all(0 <= k < match_s * 120 for k in starts)
+    lengths = [c.n_frames - k for c, k in zip(clips, starts)]
+    assert joined.n_frames == sum(lengths)
+    joins = np.cumsum(lengths)[:-1]
     pelvis = joined.joints15[:, 0, :2]
-    joins = np.cumsum([c.n_frames for c in clips])[:-1]
     step = np.linalg.norm(np.diff(pelvis, axis=0), axis=1)
     # at each join the pelvis stays put (one 120 Hz step of a walk is ~12 mm)
     assert step[joins - 1].max() < 1e-9 and step.max() < 0.05
-    # back and forth: the whole 16.6 s path fits a 3 x 5 m floor
+    # and no joint jumps as at a cut: measured 80-134 mm in the join's sample against
+    # 35-51 mm within a walk, and 676 mm joined without the phase search
+    move = np.linalg.norm(np.diff(joined.joints15, axis=0), axis=2).max(axis=1)
+    assert move[joins - 1].max() < 0.15
+    cut = concatenate_clips(clips, "cut", turn_deg, turn_s)
+    cut_joins = np.cumsum([c.n_frames for c in clips])[:-1]
+    assert np.linalg.norm(np.diff(cut.joints15, axis=0), axis=2).max(axis=1)[
+        cut_joins - 1].max() > 0.5
+    # back and forth: the whole path fits a 3 x 5 m floor
     assert np.ptp(pelvis, axis=0).max() < 5.0
     # the clip's own steps are kept (turned): per-sample pelvis speed and the body's shape
-    own = np.linalg.norm(np.diff(clips[1].joints15[:, 0, :2], axis=0), axis=1)
+    second = clips[1].joints15[starts[1]:]
+    own = np.linalg.norm(np.diff(second[:, 0, :2], axis=0), axis=1)
     np.testing.assert_allclose(step[joins[0]:joins[1] - 1], own, atol=1e-9)
-    width = np.linalg.norm(clips[1].joints15[:, 8] - clips[1].joints15[:, 11], axis=1)
+    width = np.linalg.norm(second[:, 8] - second[:, 11], axis=1)
     np.testing.assert_allclose(np.linalg.norm(joined.joints15[joins[0]:joins[1], 8]
                                               - joined.joints15[joins[0]:joins[1], 11],
                                               axis=1), width, atol=1e-9)
@@ -186,7 +199,7 @@ def test_long_walk_joins_the_root_path_and_stays_in_the_room():
     hips = joined.joints15[:, 8, :2] - joined.joints15[:, 11, :2]
     yaw = np.unwrap(np.arctan2(hips[:, 1], hips[:, 0]))
     turn = yaw[joins[0] + 120] - yaw[joins[0] - 1]
-    own_turn = np.unwrap(np.arctan2(*(clips[1].joints15[[0, 120], 8, :2]
-                                      - clips[1].joints15[[0, 120], 11, :2]).T[::-1]))
+    own_turn = np.unwrap(np.arctan2(*(second[[0, 120], 8, :2]
+                                      - second[[0, 120], 11, :2]).T[::-1]))
     assert abs(abs(turn - (own_turn[1] - own_turn[0])) - np.pi) < 1e-6
     assert np.abs(np.diff(yaw[joins[0] - 1:joins[0] + 121])).max() < np.radians(3.0)

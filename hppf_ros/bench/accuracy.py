@@ -34,7 +34,8 @@ Experiments (hppf.md section 6; the paper's tables 1-4):
   realistic imaging (``<sequence>+realistic``: shadow, blur, drift, shot noise, JPEG,
   docs/synthetic-imaging.md; background frames under the same effects);
 * ``long``: the HPPF at budget 200 over full-length (>= 15 s) sequences, beside the
-  ``sequences`` runs: ``walking-long`` (five CMU 07 walks in a row, turning round over
+  ``sequences`` runs: ``walking-long`` (six CMU 07 walks in a row, each from the sample
+  of its first 1.2 s that goes on with the previous walk's gait phase, turning round over
   the first second after each join so the walk stays in the room) and ``punching-long``
   (the whole 15.4 s punch clip).
 
@@ -58,6 +59,7 @@ short ones, with no 2 s stretch above 80 mm (issue 15).
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import math
 import time
@@ -77,11 +79,12 @@ SEQUENCES: dict[str, tuple[str, float, float | None]] = {
     "punching": ("cmu_02_05_punch", 2.0, 3.0),
 }
 #: Full-length sequences: name -> (shipped clips played in a row, turn at each join in deg,
-#: spread over s of the next clip).
-LONG_SEQUENCES: dict[str, tuple[tuple[str, ...], float, float]] = {
+#: spread over s of the next clip, s of the next clip searched for the previous one's gait
+#: phase: ``data.clips.concatenate_clips``).
+LONG_SEQUENCES: dict[str, tuple[tuple[str, ...], float, float, float]] = {
     "walking-long": (("cmu_07_01_walk", "cmu_07_02_walk", "cmu_07_03_walk", "cmu_07_05_walk",
-                      "cmu_07_06_walk"), 180.0, 1.0),
-    "punching-long": (("cmu_02_05_punch",), 0.0, 0.0),
+                      "cmu_07_06_walk", "cmu_07_07_walk"), 180.0, 1.0, 1.2),
+    "punching-long": (("cmu_02_05_punch",), 0.0, 0.0, 0.0),
 }
 #: Suffix of a sequence name that renders it with realistic imaging.
 REALISTIC = "+realistic"
@@ -214,14 +217,19 @@ def sequence_root(name: str, cache_dir: str | Path | None = None) -> Path:
     else:
         clip, params = clips[0], SynthParams()
         if len(clips) > 1:
+            import hppf_ros.data.clips as clips_module
             from hppf_ros.data.clips import concatenate_clips, load_clip, save_clip
 
-            _, turn_deg, turn_s = LONG_SEQUENCES[base]
+            _, turn_deg, turn_s, match_s = LONG_SEQUENCES[base]
+            # the joined clip is cached under what makes it: the clips, the join's settings
+            # and the code that joins them
+            key = hashlib.sha256(repr((clips, turn_deg, turn_s, match_s)).encode()
+                                 + Path(clips_module.__file__).read_bytes()).hexdigest()[:12]
             path = (Path(cache_dir) if cache_dir is not None else default_cache_dir()) \
-                / "clips" / f"{base}-turn{turn_deg:g}-in{turn_s:g}s.npz"
+                / "clips" / f"{base}-{key}.npz"
             if not path.is_file():
                 save_clip(concatenate_clips([load_clip(c) for c in clips], base, turn_deg,
-                                            turn_s), path)
+                                            turn_s, match_s), path)
             clip = str(path)
     return cached_sequence(clip, dataclasses.replace(params, imaging=imaging), DEFAULT_SEED,
                            cache_dir)

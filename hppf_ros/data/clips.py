@@ -183,14 +183,59 @@ def _rot_z(angle: np.ndarray) -> np.ndarray:
     return out
 
 
+#: Samples between the two poses whose difference is the motion :func:`phase_start` matches.
+PHASE_LAG_SAMPLES = 6
+
+
+def _pelvis_frame(joints15: np.ndarray, heading_rad: float) -> np.ndarray:
+    """Joints ``(..., 15, 3)`` about the pelvis, turned so that the heading is 0."""
+    rel = joints15 - joints15[..., :1, :]
+    return np.einsum("ij,...kj->...ki", _rot_z(np.array(-heading_rad)), rel)
+
+
+def phase_start(prev: Clip, nxt: Clip, window_s: float) -> int:
+    """The sample of ``nxt``'s first ``window_s`` whose pose and motion are ``prev``'s end's.
+
+    Both poses are taken about the pelvis in their own heading's frame; the cost is the
+    mean joint distance of the pose plus that of its change over
+    :data:`PHASE_LAG_SAMPLES`, so a leg swinging forward does not match one swinging back.
+    """
+    lag = PHASE_LAG_SAMPLES
+    last = prev.n_frames - 1
+    j_prev = prev.joints15[[last - lag, last]]
+    ref = np.stack([_pelvis_frame(j_prev[i], _heading_rad(prev, last)) for i in (0, 1)])
+    j_next = nxt.joints15
+    n = min(nxt.n_frames - 1, max(int(round(window_s * nxt.fps)), lag + 1))
+    cost = np.full(n, np.inf)
+    for k in range(lag, n):
+        heading = _heading_rad(nxt, k)
+        pose = _pelvis_frame(j_next[k], heading)
+        before = _pelvis_frame(j_next[k - lag], heading)
+        cost[k] = (np.linalg.norm(pose - ref[1], axis=-1).mean()
+                   + np.linalg.norm((pose - before) - (ref[1] - ref[0]), axis=-1).mean())
+    return int(np.argmin(cost))
+
+
+def _from_sample(clip: Clip, k: int) -> Clip:
+    """``clip`` from sample ``k`` on."""
+    return dataclasses.replace(clip, positions=clip.positions[k:],
+                               rotations=clip.rotations[k:],
+                               root_translation=clip.root_translation[k:])
+
+
 def concatenate_clips(clips: Sequence[Clip], name: str, turn_deg: float = 0.0,
-                      turn_s: float = 0.0) -> Clip:
+                      turn_s: float = 0.0, match_s: float = 0.0) -> Clip:
     """The clips played one after the other as one clip, the root path joined.
 
     Each clip is turned about the vertical and shifted so that its first sample's heading
     (hip line) and pelvis position (horizontal) are those of the previous clip's last
-    sample, so the root trajectory is continuous; the limbs' pose jumps at each join (a
-    different gait phase), as at a cut. ``turn_deg`` adds a turn at each join, spread
+    sample, so the root trajectory is continuous. With ``match_s`` > 0 each later clip
+    starts at the sample of its first ``match_s`` seconds whose pose and motion are nearest
+    the previous clip's end (:func:`phase_start`: the same gait phase, a gait cycle being
+    about a second), so the limbs move on as they would; with 0 the limbs jump at each
+    join (a different gait phase), as at a cut: up to 0.64 m in one sample between two CMU
+    07 walks, where a walk moves a joint 60-150 mm in a 20 fps frame set. ``turn_deg``
+    adds a turn at each join, spread
     (smoothstep) over the next clip's first ``turn_s`` seconds: the pelvis path is rebuilt
     from the clip's own steps turned by the angle reached at each sample, so it stays
     continuous and bends. Straight walks joined with no turn leave any room (five CMU 07
@@ -209,6 +254,8 @@ def concatenate_clips(clips: Sequence[Clip], name: str, turn_deg: float = 0.0,
     rotations = [first.rotations]
     prev = first
     for c in clips[1:]:
+        if match_s > 0:
+            c = _from_sample(c, phase_start(prev, c, match_s))
         base = _heading_rad(prev, prev.n_frames - 1) - _heading_rad(c, 0)
         n_turn = max(int(round(turn_s * c.fps)), 1)
         x = np.minimum(np.arange(c.n_frames) / n_turn, 1.0) if turn_s > 0 else \
