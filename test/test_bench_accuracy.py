@@ -168,9 +168,9 @@ def test_long_walk_joins_the_root_path_and_the_gait_and_stays_in_the_room():
     joined = concatenate_clips(clips, "walking-long", turn_deg, turn_s, match_s)
     assert joined.seconds >= 15.0
     # each later walk starts where its gait goes on from the previous one's end
-    starts = [0] + [phase_start(a, b, match_s) for a, b in zip(clips, clips[1:])]
+    starts = [0] + [phase_start(a, b, match_s) for a, b in zip(clips, clips[1:], strict=False)]
     assert all(0 <= k < match_s * 120 for k in starts)
-    lengths = [c.n_frames - k for c, k in zip(clips, starts)]
+    lengths = [c.n_frames - k for c, k in zip(clips, starts, strict=True)]
     assert joined.n_frames == sum(lengths)
     joins = np.cumsum(lengths)[:-1]
     pelvis = joined.joints15[:, 0, :2]
