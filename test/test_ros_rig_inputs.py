@@ -107,6 +107,36 @@ def test_tf_chain_gives_the_cameras_pose_through_the_images_frame_id():
         "world -> rig -> camera_link -> camera_color_optical_frame")
 
 
+def test_a_camera_without_extrinsics_is_left_out_while_enough_others_remain():
+    """Three cameras, one not yet calibrated: the other two make the frame set."""
+    names = ["C1", "C2", "C3"]
+    fa = FrameAssembler(names, "world")
+    cams = [Camera.look_at(n, [4.0 * np.cos(a), 4.0 * np.sin(a), 1.5], [0.0, 0.0, 1.0],
+                           width=164, height=122, fx=150.0, fy=150.0, cx=81.5, cy=60.5,
+                           dist=np.zeros(5)) for n, a in zip(names, (0.0, 2.0, 4.0), strict=True)]
+    for cam in cams[:2]:
+        fa.set_extrinsics(cam.name, cam.R, cam.t, "parameters")
+    images = [fill_message(Image(), image_fields(np.zeros((122, 164, 3), np.uint8), STAMP,
+                                                 f"{n}_optical_frame")) for n in names]
+    infos = [fill_message(CameraInfo(), camera_info_message_fields(c, STAMP,
+                                                                   f"{c.name}_optical_frame"))
+             for c in cams]
+    # without a list to report it in, one camera's error is the set's (as before)
+    with pytest.raises(MessageError, match="no extrinsics world -> C3_optical_frame"):
+        fa.assemble(STAMP, images, infos)
+    left_out = []
+    fs = fa.assemble(STAMP, images, infos, left_out=left_out, min_views=2)
+    assert fs.camera_names == ["C1", "C2"]
+    assert [e.topic for e in left_out] == ["C3/extrinsics"]
+    # with fewer than min_views left the set is refused with the first camera's error
+    with pytest.raises(MessageError, match="C3"):
+        fa.assemble(STAMP, images[1:], infos[1:], cameras=names[1:], left_out=[],
+                    min_views=2)
+    # once it is calibrated it is in
+    fa.set_extrinsics("C3", cams[2].R, cams[2].t, "parameters")
+    assert fa.assemble(STAMP, images, infos, left_out=[], min_views=2).camera_names == names
+
+
 def test_compressed_images_decode_to_the_raw_pixels():
     rgb = np.random.default_rng(3).integers(0, 255, (122, 164, 3), np.uint8)
     msg = CompressedImage()

@@ -131,6 +131,8 @@ class NodeSnapshot:
     detection_mean_s: float | None = None
     #: from the first complete frame set to the first estimate published [s], None before
     first_estimate_s: float | None = None
+    #: cameras left out of a frame set whose other cameras were tracked, by error kind
+    left_out: dict[str, int] = dataclasses.field(default_factory=dict)
 
 
 def values(s: NodeSnapshot) -> list[tuple[str, str]]:
@@ -162,6 +164,8 @@ def values(s: NodeSnapshot) -> list[tuple[str, str]]:
     # the searching counters are always there, so a monitor can watch them from the start
     skipped = {k: 0 for k in DETECTION_SKIPS} | dict(s.skipped)
     out += [(f"skipped.{k}", str(v)) for k, v in sorted(skipped.items())]
+    out.append(("cameras.left_out", str(sum(s.left_out.values()))))
+    out += [(f"left_out.{k}", str(v)) for k, v in sorted(s.left_out.items())]
     out += [(f"sync.{k}", v) for k, v in s.sync]
     return out
 

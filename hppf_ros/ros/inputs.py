@@ -547,26 +547,45 @@ class FrameAssembler:
 
     def assemble(self, stamp_ns: int, images: Sequence[Any], infos: Sequence[Any],
                  ground_truth: np.ndarray | None = None, cameras: Sequence[str] | None = None,
-                 decode: Any = None) -> FrameSet:
+                 decode: Any = None, left_out: list[MessageError] | None = None,
+                 min_views: int = 1) -> FrameSet:
         """The frame set of one synced set: ``images[i]``, ``infos[i]`` of ``cameras[i]``.
 
         ``cameras`` (default: all, in order) are the cameras present in the set;
         ``decode(camera, msg)`` converts an image message (default: a raw Image), so the
-        node passes its per-camera transport's decoder.
+        node passes its per-camera transport's decoder. A camera whose messages are
+        unusable raises its ``MessageError``; with a ``left_out`` list it is left out of
+        the set instead and its error appended, as long as ``min_views`` cameras remain
+        (else the first error is raised): one camera's bad frame or late extrinsics do
+        not cost the others' frame set.
         """
-        out = []
+        out, errors = [], []
         names = self.cameras if cameras is None else list(cameras)
         for name, image_msg, info_msg in zip(names, images, infos, strict=True):
-            cam = self._input(name)
-            pose = self._pose(name, image_msg, int(stamp_ns))
-            camera = camera_from_info_message(info_msg, cam.info_topic, name, *pose)
-            pixels = (image_to_array(image_msg, cam.image_topic) if decode is None
-                      else decode(name, image_msg))
-            if pixels.shape[:2] != (camera.height, camera.width):
-                field = "width" if pixels.shape[1] != camera.width else "height"
-                raise MessageError(cam.image_topic, field,
-                                   f"image is {pixels.shape[1]}x{pixels.shape[0]} px but "
-                                   f"{cam.info_topic} describes "
-                                   f"{camera.width}x{camera.height}")
-            out.append(CameraView(name=name, camera=camera, image=pixels))
+            try:
+                out.append(self._view(name, image_msg, info_msg, int(stamp_ns), decode))
+            except MessageError as err:
+                if left_out is None:
+                    raise
+                errors.append(err)
+        if errors and len(out) < min_views:
+            raise errors[0]
+        if left_out is not None:
+            left_out.extend(errors)
         return FrameSet(stamp_ns=int(stamp_ns), views=out, ground_truth=ground_truth)
+
+    def _view(self, name: str, image_msg: Any, info_msg: Any, stamp_ns: int,
+              decode: Any) -> CameraView:
+        """One camera's view of the set; ``MessageError`` naming the topic and field."""
+        cam = self._input(name)
+        pose = self._pose(name, image_msg, stamp_ns)
+        camera = camera_from_info_message(info_msg, cam.info_topic, name, *pose)
+        pixels = (image_to_array(image_msg, cam.image_topic) if decode is None
+                  else decode(name, image_msg))
+        if pixels.shape[:2] != (camera.height, camera.width):
+            field = "width" if pixels.shape[1] != camera.width else "height"
+            raise MessageError(cam.image_topic, field,
+                               f"image is {pixels.shape[1]}x{pixels.shape[0]} px but "
+                               f"{cam.info_topic} describes "
+                               f"{camera.width}x{camera.height}")
+        return CameraView(name=name, camera=camera, image=pixels)

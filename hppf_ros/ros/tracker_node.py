@@ -86,9 +86,10 @@ stamp within the sequence is a stray message, dropped and counted as out of orde
 
 Bad input (wrong encoding, step or size, uncalibrated or non-finite CameraInfo, missing
 extrinsics, duplicate or out-of-order stamps, a stopped camera) never stops the node: a
-warning naming the topic and field (throttled per kind by ``warn_throttle_s``), the frame
-set is skipped and counted in ``/diagnostics``, and tracking goes on when the input
-recovers.
+warning naming the topic and field (throttled per kind by ``warn_throttle_s``); a camera
+whose own messages are bad (or not yet placed) is left out of the frame set while
+``MIN_VIEWS`` others remain (``cameras.left_out``), else the frame set is skipped; both are
+counted in ``/diagnostics``, and tracking goes on when the input recovers.
 """
 
 from __future__ import annotations
@@ -98,7 +99,7 @@ import re
 import sys
 import threading
 import time
-from collections import OrderedDict
+from collections import Counter, OrderedDict
 from typing import Any
 
 import numpy as np
@@ -159,7 +160,7 @@ from hppf_ros.ros.sync import (
     SyncedSet,
 )
 from hppf_ros.session import Step, TrackSession
-from hppf_ros.tracker import Tracker
+from hppf_ros.tracker import MIN_VIEWS, Tracker
 
 NODE_NAME = "hppf_tracker"
 GROUND_TRUTH_TOPIC = "/ground_truth/joints"
@@ -230,6 +231,7 @@ class TrackerNode(Node):
         self._lock = threading.Lock()
         self._slot: LatestSlot[tuple[SyncedSet, float]] = LatestSlot()
         self._warned: dict[str, float] = {}
+        self._left_out: Counter[str] = Counter()
         self._times = diagnostics.StepTimes()
         self._ground_truth: OrderedDict[int, np.ndarray] = OrderedDict()
         self._detection_total_s = 0.0  # summed over the session's attempts, for the mean
@@ -479,16 +481,25 @@ class TrackerNode(Node):
                    if ABSENT not in synced.messages[2 * i:2 * i + 2]]
         images = [synced.messages[2 * i] for i in present]
         infos = [synced.messages[2 * i + 1] for i in present]
+        left_out: list[MessageError] = []
         try:
             with self._lock:  # the extrinsics and the TF tree are filled by callbacks
                 frame_set = self.assembler.assemble(
                     synced.stamp_ns, images, infos, cameras=[self.cameras[i] for i in present],
-                    decode=self._decode)
+                    decode=self._decode, left_out=left_out, min_views=MIN_VIEWS)
         except MessageError as err:
             self._skip(error_kind(err), str(err))
             return None
+        for err in left_out:
+            kind = error_kind(err)
+            with self._lock:
+                self._left_out[kind] += 1
+                count = self._left_out[kind]
+            self.warn(kind, f"{err} (camera left out of frame set {synced.stamp_ns}, the "
+                      f"others tracked; {count} so far)")
+        kept = {v.name for v in frame_set.views}
         headers = {self.cameras[i]: (header_stamp_ns(im), im.header.frame_id)
-                   for i, im in zip(present, images, strict=True)}
+                   for i, im in zip(present, images, strict=True) if self.cameras[i] in kept}
         return frame_set, headers
 
     def _on_extrinsics(self, msg: Any, cam: CameraInput) -> None:
@@ -776,7 +787,7 @@ class TrackerNode(Node):
                 missing=[self.cameras[c] for c in self.sync.absent_cameras()] if self.sync
                 else [],
                 backgrounds={cam: self._background_text(cam) for cam in self.cameras},
-                first_estimate_s=self._first_estimate_s,
+                first_estimate_s=self._first_estimate_s, left_out=dict(self._left_out),
                 detection_mean_s=(self._detection_total_s / session.counters.detections
                                   if session.counters.detections else None),
                 sync=self.sync.key_values(names) if self.sync else [])
