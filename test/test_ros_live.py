@@ -22,12 +22,13 @@ import sys
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseArray
+from geometry_msgs.msg import PoseArray, TransformStamped
 from ros_testing import Probe, Process, diagnostic_values, make_synthetic_bag, node_command
 from ros_testing import stamp_ns as msg_stamp_ns
 
 from hppf_ros.bench.node import thread_cpu_s
 from hppf_ros.data.messages import pose_array_to_joints
+from hppf_ros.ros import qos
 from hppf_ros.ros.fake_rig import frame_index, stamps_ns
 
 JOINTS = "/hppf_tracker/joints"
@@ -96,3 +97,66 @@ def test_free_running_rig_is_tracked_by_a_node_given_only_its_cameras(bag, tmp_p
     # Tracked, not just answered: the node takes the newest set and drops the rest, so it
     # steps over several 50 ms frames at a time (measured: median 91 mm, 14 of 55 sets).
     assert float(np.median(errors_mm)) < 150.0, errors_mm
+
+
+def test_a_camera_calibrated_late_is_left_out_then_joins_the_tracked_body(bag, tmp_path):
+    """The node does not hear C3's extrinsics (remapped away, /tf_static too) until the
+    test hands them over: it tracks on C1 and C2, counting C3 left out, then takes C3 in
+    without a new body."""
+    late = "/late/c3/extrinsics"
+    probe = Probe("late_probe")
+    probe.subscribe(PoseArray, JOINTS)
+    probe.subscribe(PoseArray, TRUTH)
+    probe.subscribe(DiagnosticArray, "/diagnostics")
+    probe.subscribe(TransformStamped, "/rig/c3/color/extrinsics", qos.LATCHED_QOS)
+    rig = Process([sys.executable, "-m", "hppf_ros.ros.fake_rig", str(bag), "--ground-truth",
+                   "--backgrounds"], tmp_path / "rig.log")
+    node = Process(node_command("--ros-args", "-p", f"cameras:={CAMERAS}",
+                                "-r", f"/rig/c3/color/extrinsics:={late}",
+                                "-r", "/tf_static:=/late/tf_static"),
+                   tmp_path / "node.log")
+
+    def diag(m, key):
+        last = m["/diagnostics"][-1] if m["/diagnostics"] else None
+        return int(diagnostic_values(last).get(key, "0")) if last is not None else 0
+
+    try:
+        before = probe.wait_for(lambda m: len(m[JOINTS]) >= 10
+                                and diag(m, "cameras.left_out") >= 10, 60)
+        values_before = diagnostic_values(probe.got("/diagnostics")[-1])
+        answers_before = len(probe.got(JOINTS))
+        assert probe.wait_for(lambda m: m["/rig/c3/color/extrinsics"], 10)
+        handover = probe.publisher(TransformStamped, late, qos.LATCHED_QOS)
+        handover.publish(probe.got("/rig/c3/color/extrinsics")[-1])
+        joined = probe.wait_for(lambda m: diag(m, "cameras_added") >= 1
+                                and len(m[JOINTS]) >= answers_before + 10, 60)
+        values = diagnostic_values(probe.got("/diagnostics")[-1])
+    finally:
+        node_code = node.stop()
+        rig_code = rig.stop()
+        probe.close()
+    log = node.output()
+    print("before:", values_before)
+    print("after:", values)
+    assert before and joined, log
+    assert node_code == 0 and rig_code == 0, (log, rig.output())
+    assert int(values_before["left_out.extrinsics.transform"]) >= 10
+    assert ("/rig/c3/color/extrinsics: field 'transform': no extrinsics" in log
+            and "(camera left out of frame set" in log), log
+    # C3 is taken into the body being tracked: no new initialisation, id or loss (on two
+    # 164x122 cameras a loss before the hand-over happened in 1 of 12 runs: that is the
+    # two cameras' depth, not the join)
+    assert values["cameras_added"] == "1", (values, log)
+    for key in ("initialisations", "track_losses", "body_id"):
+        assert values[key] == values_before[key], (key, values, log)
+    left_out_after = int(values["left_out.extrinsics.transform"])
+    truth = {msg_stamp_ns(m): pose_array_to_joints(m, TRUTH) for m in probe.got(TRUTH)}
+    errors_mm = [float(np.linalg.norm(pose_array_to_joints(a, JOINTS) - truth[msg_stamp_ns(a)],
+                                      axis=1).mean() * 1e3)
+                 for a in probe.got(JOINTS)[answers_before:] if msg_stamp_ns(a) in truth]
+    before_mm = [float(np.linalg.norm(pose_array_to_joints(a, JOINTS) - truth[msg_stamp_ns(a)],
+                                      axis=1).mean() * 1e3)
+                 for a in probe.got(JOINTS)[:answers_before] if msg_stamp_ns(a) in truth]
+    print("before the join [mm]:", [round(e) for e in before_mm])
+    print("after the join [mm]:", [round(e) for e in errors_mm], "left out", left_out_after)
+    assert len(errors_mm) >= 10 and float(np.median(errors_mm)) < 150.0, errors_mm
