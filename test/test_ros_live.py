@@ -79,7 +79,11 @@ def test_free_running_rig_is_tracked_by_a_node_given_only_its_cameras(bag, tmp_p
     assert "fake_rig: cameras:=" + CAMERAS in rig.output()
     truth = {msg_stamp_ns(m): pose_array_to_joints(m, TRUTH) for m in probe.got(TRUTH)}
     errors_mm = []
-    for answer in probe.got(JOINTS):
+    # the probe may hear the rig's ground truth later than the node does (discovery): the
+    # answers before the first truth it heard are not scored
+    scored = [a for a in probe.got(JOINTS) if msg_stamp_ns(a) >= min(truth)]
+    assert len(scored) >= ANSWERS - 10, (len(scored), len(probe.got(JOINTS)))
+    for answer in scored:
         stamp = msg_stamp_ns(answer)
         assert stamp in truth  # the set's stamp is C1's, as the rig stamped it
         got = pose_array_to_joints(answer, JOINTS)
