@@ -132,6 +132,7 @@ class Probe:
             rclpy.init()
         self.node = rclpy.create_node(name)
         self.messages: dict[str, list] = defaultdict(list)
+        self._subscriptions: dict[str, object] = {}
         self._cond = threading.Condition()
         self._executor = SingleThreadedExecutor()
         self._executor.add_node(self.node)
@@ -144,7 +145,22 @@ class Probe:
                 self.messages[topic].append(msg)
                 self._cond.notify_all()
 
-        self.node.create_subscription(msg_type, topic, record, qos)
+        self._subscriptions[topic] = self.node.create_subscription(msg_type, topic, record, qos)
+
+    def wait_matched(self, topic: str, timeout: float) -> bool:
+        """Wait until a publisher is matched to the probe's subscription of ``topic``.
+
+        A volatile topic's messages published before the match are never delivered: a test
+        that counts every answer of a node starts the node's input only after this (the
+        node may answer its first frame set within a second of starting).
+        """
+        sub = self._subscriptions[topic]
+        deadline = time.monotonic() + timeout
+        while sub.get_publisher_count() == 0:
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.05)
+        return True
 
     def publisher(self, msg_type: type, topic: str, qos=10):
         return self.node.create_publisher(msg_type, topic, qos)

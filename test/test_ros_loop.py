@@ -61,6 +61,7 @@ def test_looping_lockstep_replay_restarts_once_per_pass(tmp_path):
     probe.subscribe(DiagnosticArray, "/diagnostics")
     node = Process(node_command("--ros-args", "--params-file", str(params)),
                    tmp_path / "node.log")
+    assert probe.wait_matched(JOINTS, 60), node.output()
     player = Process(player_command(str(bag), "--lockstep", "--loop", "--linger", "0"),
                      tmp_path / "player.log")
     try:

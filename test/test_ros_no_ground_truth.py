@@ -101,6 +101,7 @@ def test_the_node_searches_then_locks_and_tracks_without_ground_truth(bags, tmp_
     probe.subscribe(PoseArray, JOINTS)
     probe.subscribe(DiagnosticArray, "/diagnostics")
     node = Process(node_command(), tmp_path / "node.log")       # default parameters
+    assert probe.wait_matched(JOINTS, 60), node.output()
     player = Process(player_command(str(bag), "--lockstep"), tmp_path / "player.log")
     try:
         assert player.wait(timeout=240) == 0, player.output() + node.output()

@@ -105,6 +105,7 @@ def run(tmp_path_factory):
     node = Process(node_command("--ros-args", "--params-file", str(params)), tmp / "node.log")
     out = {"probe": probe, "node": node}
     try:
+        assert probe.wait_matched(JOINTS, 60), node.output()
         player = Process(player_command(str(bag), "--lockstep"), tmp / "player1.log")
         assert player.wait(timeout=120) == 0, player.output() + node.output()
         assert probe.wait_for(lambda m: len(m[JOINTS]) >= SETS, timeout=20), node.output()
