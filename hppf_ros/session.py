@@ -42,11 +42,11 @@ the demo and the tests, through :func:`hppf_ros.pipeline.run`):
     the searching node never falls behind.
 
 A camera that joins while a body is tracked (its calibration or extrinsics arrived after
-the body was initialised on the others) restarts the filter at the last estimate on the
-larger camera set (a step on the cameras it had, then the restart at that estimate), the
-body keeping its id (``cameras_added`` counts it): the tracker
-weighs only the cameras it was initialised with, so without it the camera would stay
-unused, or its frame sets be refused, until the next loss.
+the body was initialised on the others) is taken in: a step on the cameras the body had,
+then the filter restarted at that estimate on all of them, the body keeping its id
+(``cameras_added`` counts it). The tracker weighs only the cameras it was initialised
+with, so without it the camera would stay unused, or its frame sets be refused, until the
+next loss.
 
 A frame set whose stamp lies before the last one is a new sequence (a looping replay, a
 restarted bag): one clean re-initialisation (``restarts`` counts it), never a string of

@@ -217,19 +217,19 @@ def sequence_root(name: str, cache_dir: str | Path | None = None) -> Path:
     else:
         clip, params = clips[0], SynthParams()
         if len(clips) > 1:
-            import hppf_ros.data.clips as clips_module
-            from hppf_ros.data.clips import concatenate_clips, load_clip, save_clip
+            from hppf_ros.data import clips as joining
 
             _, turn_deg, turn_s, match_s = LONG_SEQUENCES[base]
             # the joined clip is cached under what makes it: the clips, the join's settings
             # and the code that joins them
             key = hashlib.sha256(repr((clips, turn_deg, turn_s, match_s)).encode()
-                                 + Path(clips_module.__file__).read_bytes()).hexdigest()[:12]
+                                 + Path(joining.__file__).read_bytes()).hexdigest()[:12]
             path = (Path(cache_dir) if cache_dir is not None else default_cache_dir()) \
                 / "clips" / f"{base}-{key}.npz"
             if not path.is_file():
-                save_clip(concatenate_clips([load_clip(c) for c in clips], base, turn_deg,
-                                            turn_s, match_s), path)
+                joining.save_clip(joining.concatenate_clips(
+                    [joining.load_clip(c) for c in clips], base, turn_deg, turn_s, match_s),
+                    path)
             clip = str(path)
     return cached_sequence(clip, dataclasses.replace(params, imaging=imaging), DEFAULT_SEED,
                            cache_dir)

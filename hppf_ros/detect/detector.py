@@ -64,7 +64,7 @@ from hppf_ros.model.kinematics import joint_positions
 from hppf_ros.model.params import N_PARAMS, PARAM_INDEX, PARAM_NAMES
 from hppf_ros.model.shape import BodyShape
 from hppf_ros.motion import ActionPrimitiveModel
-from hppf_ros.observe import Observation, pixel_index, sample
+from hppf_ros.observe import Observation, pixel_index, take
 
 #: Occupied volume (m^3) a blob needs to be a person (the synthetic subject's hull: 0.05-0.10).
 MIN_VOLUME_M3 = 0.03
@@ -350,10 +350,22 @@ class MotionHeading:
         return False, None
 
 
-def _skeleton_points(joints15: np.ndarray) -> np.ndarray:
-    """The joints and the bones' midpoints ``(15 + n_bones, 3)``: what support is read at."""
+def _camera_supports(joints15: np.ndarray, cameras: Sequence[Camera],
+                     observations: Sequence[Observation]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per camera, the blurred foreground at the skeleton's points and which are in view.
+
+    The points are the joints and the bones' midpoints; a point outside the image (or
+    behind the camera) reads 0 and is not in view.
+    """
     mids = 0.5 * (joints15[_BONES[:, 0]] + joints15[_BONES[:, 1]])
-    return np.concatenate([joints15, mids])
+    points = np.concatenate([joints15, mids])
+    out = []
+    for cam, obs in zip(cameras, observations, strict=True):
+        uv, ok = cam.project(points)
+        flat, inside = pixel_index(uv, obs.foreground_map.shape, ok)
+        out.append((take(np.ascontiguousarray(obs.foreground_map, dtype=np.float32), flat,
+                         inside), inside))
+    return out
 
 
 def foreground_support(joints15: np.ndarray, cameras: Sequence[Camera],
@@ -364,11 +376,7 @@ def foreground_support(joints15: np.ndarray, cameras: Sequence[Camera],
     partly; a point outside a camera's image counts 0. 0 when no camera sees any
     foreground under the skeleton. A candidate's confidence uses it.
     """
-    points = _skeleton_points(joints15)
-    values = []
-    for cam, obs in zip(cameras, observations, strict=True):
-        uv, ok = cam.project(points)
-        values.append(sample(obs.foreground_map, uv, ok))
+    values = [v for v, _ in _camera_supports(joints15, cameras, observations)]
     return float(np.clip(np.mean(values), 0.0, 1.0))
 
 
@@ -387,16 +395,10 @@ def weakest_camera_support(joints15: np.ndarray, cameras: Sequence[Camera],
     so, its mean support staying near 0.3). Each camera is judged on the points inside
     its image (``SUPPORT_MIN_IN_VIEW`` of them at least); 0 when no camera qualifies.
     """
-    points = _skeleton_points(joints15)
-    least = None
-    for cam, obs in zip(cameras, observations, strict=True):
-        uv, ok = cam.project(points)
-        flat, inside = pixel_index(uv, obs.foreground_map.shape, ok)
-        if inside.mean() < SUPPORT_MIN_IN_VIEW:
-            continue
-        value = float(np.mean(sample(obs.foreground_map, uv, ok)[inside]))
-        least = value if least is None else min(least, value)
-    return float(np.clip(0.0 if least is None else least, 0.0, 1.0))
+    shares = [float(np.mean(values[inside]))
+              for values, inside in _camera_supports(joints15, cameras, observations)
+              if inside.mean() >= SUPPORT_MIN_IN_VIEW]
+    return float(np.clip(min(shares, default=0.0), 0.0, 1.0))
 
 
 def detect(cameras: Sequence[Camera], observations: Sequence[Observation],
