@@ -98,7 +98,8 @@ def test_full_plan_layout_and_sharing():
     plan = accuracy.full_plan(seeds=3)
     counts = {k: len(v) for k, v in plan.experiments.items()}
     assert counts == {"motion": 4 * 3 * 3, "particles": 5 * 3 * 3, "cameras": 4 * 3 * 3,
-                      "sequences": 3 * 3 * 3, "imaging": 3 * 2 * 3, "long": 2 * 3}
+                      "sequences": 3 * 3 * 3, "imaging": 3 * 2 * 3, "long": 2 * 3,
+                      "turn": 1 * 3}
     # shared runs are run once: walking HPPF at budget 200, C=80, D=3, 4 cameras is in
     # motion, particles, sequences and imaging (3 x 3 seeds extra); APF and SIR at that
     # budget in particles and sequences (2 filters x 3 seeds extra); the clean jogging and
@@ -108,6 +109,11 @@ def test_full_plan_layout_and_sharing():
     # the clean runs keep the keys (and hence the journalled results) they had
     assert "walking|C1+C2+C3+C4|hppf|B200|C80|D3|s0|fNone|heldout" in {r.key for r in runs}
     assert accuracy.test_clips("walking-long")[0] == "cmu_07_01_walk"
+    assert accuracy.test_clips("walking-turn") == ("cmu_07_01_walk", "cmu_07_02_walk")
+    assert "walking-turn|C1+C2+C3+C4|hppf|B200|C80|D3|s2|fNone|heldout" in {
+        r.key for r in plan.experiments["turn"]}
+    # the turn is not in the quick subset make test runs
+    assert {r.sequence for r in accuracy.quick_plan().runs()} == {"walking"}
     assert accuracy.test_clips("punching+realistic") == ("cmu_02_05_punch",)
     assert len({r.key for r in runs}) == len(runs)
     with pytest.raises(ValueError, match="seeds"):
@@ -163,7 +169,7 @@ def test_worst_stretch_and_condition_goals():
 def test_long_walk_joins_the_root_path_and_the_gait_and_stays_in_the_room():
     from hppf_ros.data.clips import concatenate_clips, load_clip, phase_start
 
-    names, turn_deg, turn_s, match_s = accuracy.LONG_SEQUENCES["walking-long"]
+    names, turn_deg, turn_s, match_s = accuracy.CLIP_SEQUENCES["walking-long"]
     clips = [load_clip(n) for n in names]
     joined = concatenate_clips(clips, "walking-long", turn_deg, turn_s, match_s)
     assert joined.seconds >= 15.0
@@ -203,3 +209,31 @@ def test_long_walk_joins_the_root_path_and_the_gait_and_stays_in_the_room():
                                       - second[[0, 120], 11, :2]).T[::-1]))
     assert abs(abs(turn - (own_turn[1] - own_turn[0])) - np.pi) < 1e-6
     assert np.abs(np.diff(yaw[joins[0] - 1:joins[0] + 121])).max() < np.radians(3.0)
+
+
+def test_turning_walk_is_the_long_walks_first_join(tmp_path):
+    from hppf_ros.data.clips import load_clip, phase_start
+
+    turn = accuracy.joined_clip("walking-turn")
+    first, second = (load_clip(n) for n in accuracy.test_clips("walking-turn"))
+    # 07_01 whole (316 samples), then 07_02 from the sample that goes on with its gait
+    # (72 of 329): 573 samples at 120 Hz, 4.78 s, 96 frame sets at 20 fps
+    start = phase_start(first, second, accuracy.WALK_JOIN[2])
+    assert (first.n_frames, second.n_frames, start) == (316, 329, 72)
+    assert turn.n_frames == 573 and turn.fps == 120.0
+    # the same samples as the long walk's first two clips: one way of joining for both
+    long = accuracy.joined_clip("walking-long")
+    np.testing.assert_array_equal(turn.joints15, long.joints15[:573])
+    # the heading turns by the declared 180 degrees (besides the clip's own turning) over
+    # the second after the join, and not before it
+    hips = turn.joints15[:, 8, :2] - turn.joints15[:, 11, :2]
+    yaw = np.unwrap(np.arctan2(hips[:, 1], hips[:, 0]))
+    own = second.joints15[[start, start + 120]]
+    own_hips = own[:, 8, :2] - own[:, 11, :2]
+    own_turn = np.diff(np.unwrap(np.arctan2(own_hips[:, 1], own_hips[:, 0])))[0]
+    assert abs(abs(yaw[316 + 120] - yaw[315] - own_turn) - np.pi) < 1e-6
+    # deterministic, and cached as one file that reads back as the same clip
+    path = accuracy.joined_clip_path("walking-turn", tmp_path)
+    assert path == accuracy.joined_clip_path("walking-turn", tmp_path)
+    assert path.name.startswith("walking-turn-")
+    np.testing.assert_array_equal(load_clip(path).joints15, turn.joints15)

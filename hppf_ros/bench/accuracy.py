@@ -37,7 +37,11 @@ Experiments (hppf.md section 6; the paper's tables 1-4):
   ``sequences`` runs: ``walking-long`` (six CMU 07 walks in a row, each from the sample
   of its first 1.2 s that goes on with the previous walk's gait phase, turning round over
   the first second after each join so the walk stays in the room) and ``punching-long``
-  (the whole 15.4 s punch clip).
+  (the whole 15.4 s punch clip);
+* ``turn``: the HPPF at budget 200 on ``walking-turn``, the first two walks of
+  ``walking-long`` joined the same way: one 180-degree turn over 1 s (up to 0.24 rad of
+  heading per 20 fps frame, where the heading's diffusion is 0.05), the motion update's
+  hardest case for the torso.
 
 Every cell runs ``seeds`` seeds; the JSON keeps every run (per-frame errors, total and per
 joint group) and the aggregate (mean and standard deviation over seeds of each run's mean).
@@ -78,14 +82,22 @@ SEQUENCES: dict[str, tuple[str, float, float | None]] = {
     "jogging": ("cmu_02_03_jog", 0.0, None),
     "punching": ("cmu_02_05_punch", 2.0, 3.0),
 }
-#: Full-length sequences: name -> (shipped clips played in a row, turn at each join in deg,
-#: spread over s of the next clip, s of the next clip searched for the previous one's gait
-#: phase: ``data.clips.concatenate_clips``).
-LONG_SEQUENCES: dict[str, tuple[tuple[str, ...], float, float, float]] = {
+#: How a walk is joined to the next: turn at each join in deg, spread over s of the next
+#: clip, s of the next clip searched for the previous one's gait phase
+#: (``data.clips.concatenate_clips``): the walker turns round and walks on in step.
+WALK_JOIN = (180.0, 1.0, 1.2)
+#: Sequences of whole shipped clips: name -> (clips played in a row, *join settings as in
+#: :data:`WALK_JOIN`).
+CLIP_SEQUENCES: dict[str, tuple[tuple[str, ...], float, float, float]] = {
     "walking-long": (("cmu_07_01_walk", "cmu_07_02_walk", "cmu_07_03_walk", "cmu_07_05_walk",
-                      "cmu_07_06_walk", "cmu_07_07_walk"), 180.0, 1.0, 1.2),
+                      "cmu_07_06_walk", "cmu_07_07_walk"), *WALK_JOIN),
     "punching-long": (("cmu_02_05_punch",), 0.0, 0.0, 0.0),
+    "walking-turn": (("cmu_07_01_walk", "cmu_07_02_walk"), *WALK_JOIN),
 }
+#: The full-length (>= 15 s) ones: the ``long`` experiment, its goals and plot.
+LONG_SEQUENCES: tuple[str, ...] = ("walking-long", "punching-long")
+#: The turning walk (the first join of ``walking-long``, 5.4 s): the ``turn`` experiment.
+TURN_SEQUENCES: tuple[str, ...] = ("walking-turn",)
 #: Suffix of a sequence name that renders it with realistic imaging.
 REALISTIC = "+realistic"
 ALL_CAMERAS = ("C1", "C2", "C3", "C4")
@@ -170,6 +182,8 @@ def full_plan(seeds: int = 3, frames: int | None = None) -> Plan:
                     for q in SEQUENCES for cond in ("", REALISTIC) for s in S],
         "long": [RunSpec(q, ALL_CAMERAS, "hppf", DEFAULT_P, seed=s)
                  for q in LONG_SEQUENCES for s in S],
+        "turn": [RunSpec(q, ALL_CAMERAS, "hppf", DEFAULT_P, seed=s)
+                 for q in TURN_SEQUENCES for s in S],
     }
     return Plan("full", exps)
 
@@ -191,9 +205,9 @@ def test_clips(name: str) -> tuple[str, ...]:
     base = name.removesuffix(REALISTIC)
     if base in SEQUENCES:
         return (SEQUENCES[base][0],)
-    if base in LONG_SEQUENCES:
-        return LONG_SEQUENCES[base][0]
-    raise ValueError(f"sequence: expected one of {list(SEQUENCES) + list(LONG_SEQUENCES)} "
+    if base in CLIP_SEQUENCES:
+        return CLIP_SEQUENCES[base][0]
+    raise ValueError(f"sequence: expected one of {list(SEQUENCES) + list(CLIP_SEQUENCES)} "
                      f"(optionally +realistic), got {name!r}")
 
 
@@ -203,7 +217,7 @@ def sequence_root(name: str, cache_dir: str | Path | None = None) -> Path:
     Clean sequences have the parameters (hence the cache folders) they had before the
     realistic and long conditions existed.
     """
-    from hppf_ros.data.synth.cache import DEFAULT_SEED, cached_sequence, default_cache_dir
+    from hppf_ros.data.synth.cache import DEFAULT_SEED, cached_sequence
     from hppf_ros.data.synth.imaging import ImagingParams
     from hppf_ros.data.synth.writer import SynthParams
 
@@ -217,22 +231,36 @@ def sequence_root(name: str, cache_dir: str | Path | None = None) -> Path:
     else:
         clip, params = clips[0], SynthParams()
         if len(clips) > 1:
-            from hppf_ros.data import clips as joining
-
-            _, turn_deg, turn_s, match_s = LONG_SEQUENCES[base]
-            # the joined clip is cached under what makes it: the clips, the join's settings
-            # and the code that joins them
-            key = hashlib.sha256(repr((clips, turn_deg, turn_s, match_s)).encode()
-                                 + Path(joining.__file__).read_bytes()).hexdigest()[:12]
-            path = (Path(cache_dir) if cache_dir is not None else default_cache_dir()) \
-                / "clips" / f"{base}-{key}.npz"
-            if not path.is_file():
-                joining.save_clip(joining.concatenate_clips(
-                    [joining.load_clip(c) for c in clips], base, turn_deg, turn_s, match_s),
-                    path)
-            clip = str(path)
+            clip = str(joined_clip_path(base, cache_dir))
     return cached_sequence(clip, dataclasses.replace(params, imaging=imaging), DEFAULT_SEED,
                            cache_dir)
+
+
+def joined_clip(name: str) -> Any:
+    """The ``data.clips.Clip`` of a :data:`CLIP_SEQUENCES` entry, its clips joined."""
+    from hppf_ros.data import clips as joining
+
+    clips, turn_deg, turn_s, match_s = CLIP_SEQUENCES[name]
+    return joining.concatenate_clips([joining.load_clip(c) for c in clips], name, turn_deg,
+                                     turn_s, match_s)
+
+
+def joined_clip_path(name: str, cache_dir: str | Path | None = None) -> Path:
+    """:func:`joined_clip` saved once under the cache (the file the renderer reads).
+
+    The file is named by a hash of what makes it: the clips, the join's settings and the
+    code that joins them, so a change to any of them gives a new file.
+    """
+    from hppf_ros.data import clips as joining
+    from hppf_ros.data.synth.cache import default_cache_dir
+
+    key = hashlib.sha256(repr(CLIP_SEQUENCES[name]).encode()
+                         + Path(joining.__file__).read_bytes()).hexdigest()[:12]
+    path = (Path(cache_dir) if cache_dir is not None else default_cache_dir()) \
+        / "clips" / f"{name}-{key}.npz"
+    if not path.is_file():
+        joining.save_clip(joined_clip(name), path)
+    return path
 
 
 def _heldout_without(clips: tuple[str, ...], clusters: int, length: int,

@@ -224,11 +224,13 @@ def accuracy_markdown(result: Mapping[str, Any]) -> str:
                 "shot + read noise, JPEG q75 (docs/synthetic-imaging.md).", "",
                 markdown_table(["sequence", "clean", "realistic", "ratio",
                                 "realistic frames > 100 mm", "seeds"], rows), ""]
-    if "long" in by_exp:
+    if "long" in by_exp or "turn" in by_exp:
         rows = [[c["sequence"], c["clip"], c["frames"], pm(c["abs_mean"], c["abs_std"]),
                  _num(c.get("worst_2s_mm")), _num(c["max_frame_mm"], 0),
-                 c["frames_over_100mm"], c["n_seeds"]] for c in by_exp["long"]]
-        out += ["## Table 6: full-length sequences (HPPF, 200 particles, 4 cameras)", "",
+                 c["frames_over_100mm"], c["n_seeds"]]
+                for c in by_exp.get("long", []) + by_exp.get("turn", [])]
+        out += ["## Table 6: full-length sequences and the turning walk (HPPF, 200 particles, "
+                "4 cameras)", "",
                 markdown_table(["sequence", "clips", "frames", "3D abs mm", "worst 2 s mm",
                                 "worst frame mm", "frames > 100 mm", "seeds"], rows), ""]
     goals = result.get("goals")

@@ -98,7 +98,8 @@ def register(subparsers: Any) -> None:
                    help="tracked frames per run (default: whole sequences)")
     a.add_argument("--only", type=_str_list, default=None,
                    help="comma-separated experiments: motion, particles, cameras, sequences, "
-                        "imaging (clean vs hppf synth --realistic), long (>= 15 s sequences)")
+                        "imaging (clean vs hppf synth --realistic), long (>= 15 s sequences), "
+                        "turn (a walk turning round)")
     a.add_argument("--out", type=Path, default=None,
                    help="folder journalling finished runs (runs.jsonl): rerun to resume")
     a.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
