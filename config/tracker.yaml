@@ -61,6 +61,7 @@ hppf_tracker:
       - left_leg
       - right_leg
       velocity_reference: 0.0
+      velocity_torso_cap: 1.0
     filter:
       survival: 0.8
       velocity_gain: 1.0

@@ -274,6 +274,7 @@ class MotionConfig:
     ``velocity_reference`` r0 > 0 scales that share by the partition's speed: the full
     ``velocity_probability`` once a column moves by r0 diffusion sds per frame, less in
     proportion below (a slow limb keeps still particles); 0 = the fixed share.
+    ``velocity_torso_cap`` caps the torso partition's share (1 = no cap).
     """
 
     clusters: int = _leaf(
@@ -321,6 +322,9 @@ class MotionConfig:
         0.0, "Speed r0 [diffusion sds per frame] at which a partition's velocity share "
         "reaches velocity_probability (less in proportion below); 0 = a fixed share.",
         low=0.0, high=100.0)
+    velocity_torso_cap: float = _leaf(
+        1.0, "Highest velocity share of the torso partition (heading, spine), whatever its "
+        "speed; 1 = no cap, the torso's share as any partition's.", **_PROBABILITY)
 
 
 @dataclasses.dataclass

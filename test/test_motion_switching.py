@@ -237,7 +237,7 @@ def test_velocity_share_by_speed_in_diffusion_sigmas():
     # 0.1 rad per frame, half of it at 0.05
     mm = MotionModel(None, _cfg(velocity_probability=0.8, velocity_reference=1.0,
                                 diffusion_arm_rad=0.1, diffusion_yaw_rad=0.05))
-    arm = PARTITION_INDEX["right_arm"]
+    arm = "right_arm"
     v = np.zeros(N_PARAMS)
     assert mm.velocity_share(v, arm) == 0.0                       # a still arm: none
     v[PARAM_INDEX["right_elbow_flexion"]] = 0.05
@@ -248,7 +248,7 @@ def test_velocity_share_by_speed_in_diffusion_sigmas():
     assert mm.velocity_share(v, arm) == pytest.approx(0.8)
     # the torso: a 0.01 rad per frame turn of the 0.05 rad yaw sigma is a fifth
     v[PARAM_INDEX["body_yaw"]] = 0.01
-    assert mm.velocity_share(v, PARTITION_INDEX["torso"]) == pytest.approx(0.16)
+    assert mm.velocity_share(v, "torso") == pytest.approx(0.16)
     # r0 = 2 halves every ratio; per-particle velocities give a share per particle
     mm2 = MotionModel(None, _cfg(velocity_probability=0.8, velocity_reference=2.0))
     per = np.zeros((3, N_PARAMS))
@@ -315,3 +315,85 @@ def test_velocity_reference_refused_when_negative_or_not_finite():
     for bad in (-0.5, float("nan"), float("inf")):
         with pytest.raises(ValueError, match=r"^motion\.velocity_reference: .*got"):
             MotionModel(None, _cfg(velocity_reference=bad))
+
+
+def test_torso_cap_limits_only_the_torsos_share():
+    # p 0.75 from one sigma per frame, the torso at most 0.5: a 180-degree turn's heading
+    # (0.2 rad per frame, 4 yaw sigmas) and a punching elbow (0.3 rad, 3 arm sigmas)
+    mm = MotionModel(None, _cfg(velocity_probability=0.75, velocity_reference=1.0,
+                                velocity_torso_cap=0.5, diffusion_yaw_rad=0.05,
+                                diffusion_arm_rad=0.1))
+    v = np.zeros(N_PARAMS)
+    v[PARAM_INDEX["body_yaw"]] = 0.2
+    v[PARAM_INDEX["right_elbow_flexion"]] = 0.3
+    assert mm.velocity_share(v, "torso") == 0.5
+    assert mm.velocity_share(v, "right_arm") == pytest.approx(0.75)
+    # below the cap the speed rule holds: 0.01 rad per frame is a fifth of the yaw sigma
+    v[PARAM_INDEX["body_yaw"]] = 0.01
+    assert mm.velocity_share(v, "torso") == pytest.approx(0.15)
+    per = np.zeros((3, N_PARAMS))
+    per[:, PARAM_INDEX["body_yaw"]] = [0.0, 0.02, 0.2]
+    np.testing.assert_allclose(mm.velocity_share(per, "torso"), [0.0, 0.3, 0.5])
+    # with the fixed share (r0 = 0) the torso gets the cap, the limbs the share
+    fixed = MotionModel(None, _cfg(velocity_probability=0.75, velocity_torso_cap=0.5))
+    assert (fixed.velocity_share(v, "torso"), fixed.velocity_share(v, "left_leg")) == (0.5, 0.75)
+    # a cap above the share changes nothing
+    assert MotionModel(None, _cfg(velocity_probability=0.4, velocity_torso_cap=0.6)
+                       ).velocity_share(v, "torso") == 0.4
+
+
+def test_torso_cap_moves_that_fraction_of_the_torso_particles():
+    h = _turning_history(0.2)
+    capped = MotionModel(None, _cfg(velocity_probability=0.9, velocity_reference=1.0,
+                                    velocity_torso_cap=0.3))
+    off = MotionModel(None, _cfg(velocity_probability=0.0))
+    p = np.zeros((4000, N_PARAMS))
+    col = PARAM_INDEX["body_yaw"]
+    shift = (capped.propagate(p, "torso", h, np.random.default_rng(2))[:, col]
+             - off.propagate(p, "torso", h, np.random.default_rng(2))[:, col])
+    moved = np.isclose(shift, 0.2)
+    assert np.all(moved | np.isclose(shift, 0.0, atol=1e-12))
+    assert 0.276 < moved.mean() < 0.324                  # binomial(4000, 0.3): +-0.022 at 3 sd
+    # the arm is not capped: 0.4 rad per frame, 4 sigmas, the full 0.9
+    col = PARAM_INDEX["right_elbow_flexion"]
+    arm = (capped.propagate(p, "right_arm", h, np.random.default_rng(2))[:, col]
+           - off.propagate(p, "right_arm", h, np.random.default_rng(2))[:, col])
+    assert 0.876 < np.isclose(arm, 0.4).mean() < 0.924  # binomial(4000, 0.9): +-0.014
+
+
+def test_torso_cap_off_is_todays_tracker_and_on_is_deterministic():
+    from hppf_ros import pipeline
+    from hppf_ros.config import TrackerConfig
+    from hppf_ros.data.humaneva import HumanEvaSequence
+    from hppf_ros.data.synth.cache import default_sequence
+    from hppf_ros.session import TrackSession
+
+    seq = HumanEvaSequence(default_sequence(), "S2", "Combo", 1)
+
+    def track(**motion: float) -> np.ndarray:
+        config = TrackerConfig(particles=40, seed=3)
+        for key, value in motion.items():
+            setattr(config.motion, key, value)
+        session = TrackSession(config, init_source="ground_truth", body_id="b0")
+        for cam in seq.camera_names:
+            session.set_background(cam, list(seq.background(cam)))
+        result = pipeline.run(session, (seq.frame_set(f) for f in seq.frame_ids[::3][:5]))
+        return np.array([s.estimate.params for s in result.steps])
+
+    today = track()
+    np.testing.assert_array_equal(today, track(velocity_torso_cap=1.0))    # off: same bits
+    np.testing.assert_array_equal(today, track(velocity_torso_cap=0.5))    # >= the share
+    capped = track(velocity_torso_cap=0.2)
+    np.testing.assert_array_equal(capped, track(velocity_torso_cap=0.2))   # same seed
+    assert not np.array_equal(capped, today)                               # and it acts
+
+
+def test_torso_cap_refused_outside_zero_one():
+    from hppf_ros.config import ConfigError, TrackerConfig, with_overrides
+
+    for bad in (-0.1, 1.5, float("nan")):
+        with pytest.raises(ValueError, match=r"^motion\.velocity_torso_cap: .*got"):
+            MotionModel(None, _cfg(velocity_torso_cap=bad))
+        with pytest.raises(ConfigError) as err:
+            with_overrides(TrackerConfig(), {"motion.velocity_torso_cap": bad})
+        assert str(err.value).startswith("motion.velocity_torso_cap: got ")

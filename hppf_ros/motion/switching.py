@@ -66,6 +66,13 @@ diffusion's sd), per partition and frame. A fixed share is a compromise: the pun
 particle of a limb that is nearly still is a particle spent on a noisy velocity), and one
 number could not serve both. Scaling by the speed in sigma units gives a fast limb the
 full share and a still one almost none. Measured: docs/accuracy.md.
+
+Torso cap (``velocity_torso_cap`` < 1): the torso's share (root heading and spine; its
+position has no angular velocity) is at most that, whatever the speed. The speed scaling
+is per partition already, so in a turn the heading, several sigma per frame, gets the
+full share like a punching arm; the cap lets the limbs have a large share while the
+torso, which carries the whole body and whose wrong move costs every joint, keeps a small
+one.
 """
 
 from __future__ import annotations
@@ -167,7 +174,7 @@ class MotionModel:
                                f"model has D={apm.length}; train one with "
                                f"`hppf train-apm -D {self.config.length}`")
         for key in ("switching_probability", "difference_probability", "segment_probability",
-                    "velocity_probability"):
+                    "velocity_probability", "velocity_torso_cap"):
             value = getattr(self.config, key)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"motion.{key}: expected a probability in [0, 1], got {value}")
@@ -205,22 +212,25 @@ class MotionModel:
         k = min(int(self.config.velocity_frames), h.shape[-2] - 1)
         return np.where(_ANGLE, (h[..., -1, :] - h[..., -1 - k, :]) / k, 0.0)
 
-    def velocity_share(self, velocity: np.ndarray, cols: np.ndarray) -> float | np.ndarray:
-        """Probability that a diffused particle of columns ``cols`` moves by ``velocity``.
+    def velocity_share(self, velocity: np.ndarray, part: str) -> float | np.ndarray:
+        """Probability that a diffused particle of partition ``part`` moves by ``velocity``.
 
         ``velocity``: :meth:`angular_velocity`, ``(24,)`` rad per frame (a float back) or
         ``(P, 24)`` (a ``(P,)`` share per particle). ``velocity_probability`` itself when
         ``velocity_reference`` is 0, else that times ``min(1, max_c |v_c| / (r0 sigma_c))``
-        over ``cols`` (a column without diffusion counts as fast once it moves at all).
+        over the partition's columns ``c`` (a column without diffusion counts as fast once
+        it moves at all); the torso's share at most ``velocity_torso_cap``.
         """
         p_max = self.config.velocity_probability
         r0 = self.config.velocity_reference
+        cap = self.config.velocity_torso_cap if part == "torso" else 1.0
         if r0 == 0.0:
-            return p_max
+            return min(p_max, cap)
+        cols = PARTITION_INDEX[part]
         speed = np.abs(np.asarray(velocity)[..., cols])
         scale = r0 * self.sigma[cols]
         ratio = np.divide(speed, scale, out=np.where(speed > 0, np.inf, 0.0), where=scale > 0)
-        share = p_max * np.minimum(1.0, ratio.max(axis=-1))
+        share = np.minimum(p_max * np.minimum(1.0, ratio.max(axis=-1)), cap)
         return float(share) if share.ndim == 0 else share
 
     def propagate(self, particles: np.ndarray, part: str | np.ndarray,
@@ -252,7 +262,7 @@ class MotionModel:
         velocity = self.angular_velocity(history) if isinstance(part, str) \
             and part in self._velocity_parts and self.config.velocity_probability > 0 else None
         if velocity is not None:
-            moving = ~use_ap & (rng.random(n) < self.velocity_share(velocity, cols))
+            moving = ~use_ap & (rng.random(n) < self.velocity_share(velocity, part))
             step[moving] += np.broadcast_to(velocity, (n, N_PARAMS))[moving][:, cols]
         diffuse = ~use_ap[:, None] | ~np.isin(cols, ap_cols)[None, :]
         out[:, cols] = parts[:, cols] + np.where(diffuse, step, 0.0).astype(parts.dtype)
