@@ -61,6 +61,11 @@ detected stature; for evaluating detection on sequences that have ground truth);
 detection. A detected body starts with the detection's shape (a new body id may be a new
 person); a ground-truth or given pose with the shape of the first initialisation.
 
+A detected pose may settle before the track starts (:mod:`hppf_ros.detect.settle`,
+``settle_settings``; off by default): a few filter steps on the detection frame set with
+the detector's colour-free likelihood, since the tracker's colour references are taken
+at the start pose and hold the track in whatever basin that pose is in.
+
 A detected body's size is refined over its first tracked frame sets
 (:mod:`hppf_ros.detect.shape_refine`, ``shape_settings``): each of them is scored with a
 few scaled copies of the detected shape, and after ``frame_sets`` of them the tracker
@@ -78,11 +83,13 @@ from typing import Any
 import numpy as np
 
 from hppf_ros.config import TrackerConfig
-from hppf_ros.detect import Detection, Detector, DetectSettings, MotionHeading
+from hppf_ros.detect import Candidate, Detection, Detector, DetectSettings, MotionHeading
+from hppf_ros.detect.settle import Settled, SettleSettings, settle
 from hppf_ros.detect.shape_refine import RefinedShape, ShapeRefiner, ShapeRefineSettings
 from hppf_ros.errors import HppfError
 from hppf_ros.estimate import Estimate
 from hppf_ros.frame import FrameSet
+from hppf_ros.observe import Observation
 from hppf_ros.rep155 import check_body_id, new_body_id
 from hppf_ros.tracker import MIN_VIEWS, Tracker
 
@@ -108,6 +115,10 @@ class SessionCounters:
     #: detection attempts, and the wall time (s) of the last one
     detections: int = 0
     detection_seconds: float = 0.0
+    #: detected starts settled, and the wall time (s) of the last settling (also in
+    #: ``detection_seconds``: it is part of the attempt that started the body)
+    settles: int = 0
+    settle_seconds: float = 0.0
     #: detected shapes refined, and the wall time (s) of the last refinement's scoring
     shape_refinements: int = 0
     shape_refine_seconds: float = 0.0
@@ -145,8 +156,10 @@ class TrackSession:
     output). ``reacquire``: re-initialise after a loss (the node) or keep stepping
     (evaluations). ``keep_up``: skip detection attempts the last one's duration has not
     left time for (a live feed; offline runs try every frame set, reproducibly).
-    ``detect_settings``: how hard detection looks; ``shape_settings``: how a detected
-    body's size is refined (``frame_sets=0``: not at all).
+    ``detect_settings``: how hard detection looks; ``settle_settings``: how long a
+    detected pose settles before the track starts (:mod:`hppf_ros.detect.settle`,
+    ``steps=0``: not at all); ``shape_settings``: how a detected body's size is refined
+    (``frame_sets=0``: not at all).
     """
 
     def __init__(self, config: TrackerConfig | None = None, *, apm: Any = None,
@@ -154,6 +167,7 @@ class TrackSession:
                  body_id: str | None = None,
                  new_id: Callable[[], str] = new_body_id, keep_up: bool = False,
                  detect_settings: DetectSettings | None = None,
+                 settle_settings: SettleSettings | None = None,
                  shape_settings: ShapeRefineSettings | None = None) -> None:
         if init_source not in INIT_SOURCES:
             raise SessionError(f"init source: expected one of {INIT_SOURCES}, "
@@ -178,6 +192,12 @@ class TrackSession:
         self._last_attempt: tuple[int, float] | None = None   # (stamp ns, seconds)
         #: the last detection attempt's outcome (candidates, time), for diagnostics
         self.last_detection: Detection | None = None
+        if settle_settings is not None and not isinstance(settle_settings, SettleSettings):
+            raise SessionError(f"settle settings: expected a SettleSettings, got "
+                               f"{type(settle_settings).__name__}")
+        self.settle_settings = SettleSettings() if settle_settings is None else settle_settings
+        #: the last detected start's settling (None until one settled)
+        self.last_settle: Settled | None = None
         self.shape_settings = ShapeRefineSettings() if shape_settings is None else shape_settings
         self._refiner: ShapeRefiner | None = None
         #: the last detected body's size refinement (None until one finished)
@@ -271,12 +291,32 @@ class TrackSession:
             self.count_skip(reason)
             return Step(frame_set, "skipped", body_id=self.body_id, reason=reason)
         best = detection.candidates[0]
-        estimate = self.tracker.initialise(frame_set, best.params, shape=best.shape,
+        params = self._settle(best, detector, observations, stamp)
+        estimate = self.tracker.initialise(frame_set, params, shape=best.shape,
                                            observations=observations)
         if self.shape_settings.frame_sets > 0:
             self._refiner = ShapeRefiner(best.shape, detector.cameras, self.config,
                                          self.shape_settings)
         return self._finish(frame_set, estimate, "initialised", "detection")
+
+    def _settle(self, best: Candidate, detector: Detector, observations: list[Observation],
+                stamp: int) -> np.ndarray:
+        """The start pose of a detected body: ``best``'s, settled if ``settle_settings`` say.
+
+        Settling is part of the attempt that started the body: its time is added to the
+        attempt's (``detection_seconds``, and what ``keep_up`` waits for).
+        """
+        if self.settle_settings.steps == 0:
+            return best.params
+        settled = settle(best.params, best.shape, detector.likelihood(best.shape, observations),
+                         self.tracker.motion, self.config, self.settle_settings,
+                         self.tracker.rng)
+        self.last_settle = settled
+        self.counters.settles += 1
+        self.counters.settle_seconds = settled.seconds
+        self.counters.detection_seconds += settled.seconds
+        self._last_attempt = (stamp, self.counters.detection_seconds)
+        return settled.params
 
     def _refine_shape(self, estimate: Estimate) -> None:
         """Score a detected body's tracked frame set; swap in the refined shape when done."""

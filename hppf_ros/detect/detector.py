@@ -224,13 +224,22 @@ class Detector:
                        key=lambda c: -c.confidence)
         return Detection(found, time.perf_counter() - start, blobs)
 
+    def likelihood(self, shape: BodyShape, observations: Sequence[Observation]
+                   ) -> BodyLikelihood:
+        """The colour-free body likelihood detection scores with, on ``observations``.
+
+        No reference colours exist before a track; ``detect.settle`` searches with it too.
+        """
+        likelihood = BodyLikelihood(shape, self.cameras, self._likelihood_config,
+                                    self.config.model)
+        likelihood.set_observations(observations)
+        return likelihood
+
     def _candidate(self, blob: Blob, observations: Sequence[Observation],
                    heading_hint_rad: float | None = None) -> Candidate:
         stature = stature_from_hull_top(blob.top_m)
         shape = shape_from_stature(stature)
-        likelihood = BodyLikelihood(shape, self.cameras, self._likelihood_config,
-                                    self.config.model)
-        likelihood.set_observations(observations)
+        likelihood = self.likelihood(shape, observations)
         hyp = self._hypotheses
         if heading_hint_rad is not None:
             off = np.angle(np.exp(1j * (hyp[:, PARAM_INDEX["body_yaw"]] - heading_hint_rad)))
