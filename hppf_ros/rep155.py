@@ -62,6 +62,7 @@ the ``world -> body_<id>`` transform only.
 
 from __future__ import annotations
 
+import functools
 import re
 import uuid
 from typing import TYPE_CHECKING
@@ -136,9 +137,18 @@ def check_body_id(body_id: str) -> str:
 
 
 def joint_names(body_id: str) -> list[str]:
-    """JointState names for body ``body_id`` (``<name>_<body_id>``, hri_fullbody order)."""
+    """JointState names for body ``body_id`` (``<name>_<body_id>``, hri_fullbody order).
+
+    A fresh list each call (a caller may change it); the names are formatted once per id,
+    since the node sends them with every joint state.
+    """
+    return list(_joint_names(body_id))
+
+
+@functools.lru_cache(maxsize=64)
+def _joint_names(body_id: str) -> tuple[str, ...]:
     check_body_id(body_id)
-    return [f"{name}_{body_id}" for name in JOINT_BASE_NAMES]
+    return tuple(f"{name}_{body_id}" for name in JOINT_BASE_NAMES)
 
 
 def joint_states_topic(body_id: str) -> str:
@@ -205,13 +215,22 @@ def _within_limits(names: tuple[str, str, str],
 
     Each angle is first wrapped to within pi of its range's middle.
     """
-    low = np.array([JOINT_LIMITS[n][0] for n in names])
-    high = np.array([JOINT_LIMITS[n][1] for n in names])
-    stack = _wrap_near(np.stack([np.stack(c, axis=-1) for c in candidates]), low, high)
+    low, high = _limits(names)
+    triples = np.ascontiguousarray(np.array(candidates, dtype=float).swapaxes(1, 2))
+    stack = _wrap_near(triples, low, high)                                # (C, N, 3)
     outside = (np.maximum(low - stack, 0) + np.maximum(stack - high, 0)).sum(-1)
     best = np.argmin(outside, axis=0)                                     # (N,)
-    chosen = np.take_along_axis(stack, best[None, :, None], axis=0)[0]    # (N, 3)
+    chosen = stack[best, np.arange(len(best))]                            # (N, 3)
     return [chosen[:, k] for k in range(3)]
+
+
+@functools.cache
+def _limits(names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper limits (rad) of the joints ``names``, read-only arrays."""
+    low = np.array([JOINT_LIMITS[n][0] for n in names])
+    high = np.array([JOINT_LIMITS[n][1] for n in names])
+    low.flags.writeable = high.flags.writeable = False
+    return low, high
 
 
 def _negate_first(abc: tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -303,6 +322,9 @@ SKELETON2D_JOINTS: tuple[str | None, ...] = (
     "left_hip", "left_knee", "left_ankle",
     None, None, None, None,
 )
+#: The keypoints the model has (rows of the output) and their joints (``JOINT_NAMES`` index).
+_SKELETON2D_ROWS = np.array([k for k, n in enumerate(SKELETON2D_JOINTS) if n is not None])
+_SKELETON2D_SOURCES = np.array([JOINT_INDEX[n] for n in SKELETON2D_JOINTS if n is not None])
 
 
 def skeleton2d_keypoints(joints15: np.ndarray, camera: Camera) -> np.ndarray:
@@ -322,10 +344,6 @@ def skeleton2d_keypoints(joints15: np.ndarray, camera: Camera) -> np.ndarray:
     xy = (uv + 0.5) / size
     inside = valid & np.all((xy >= 0) & (xy <= 1), axis=-1)
     out = np.zeros((len(SKELETON2D_JOINTS), 3))
-    for k, name in enumerate(SKELETON2D_JOINTS):
-        if name is None:
-            continue
-        j = JOINT_INDEX[name]
-        out[k, :2] = np.clip(np.nan_to_num(xy[j]), 0.0, 1.0)
-        out[k, 2] = float(inside[j])
+    out[_SKELETON2D_ROWS, :2] = np.clip(np.nan_to_num(xy[_SKELETON2D_SOURCES]), 0.0, 1.0)
+    out[_SKELETON2D_ROWS, 2] = inside[_SKELETON2D_SOURCES]
     return out

@@ -293,6 +293,14 @@ def transform_to_extrinsics(msg: Any, topic: str) -> tuple[np.ndarray, np.ndarra
 
 # -------------------------------------------------------------------------------- joints
 
+def check_joints15(joints15: np.ndarray) -> np.ndarray:
+    """``joints15`` as a float array, if it is 15 finite joints ``(15, 3)`` (m)."""
+    joints15 = np.asarray(joints15, dtype=float)
+    if joints15.shape != (N_JOINTS, 3) or not np.all(np.isfinite(joints15)):
+        raise ValueError(f"expected finite ({N_JOINTS}, 3) joints, got shape {joints15.shape}")
+    return joints15
+
+
 def joints_to_pose_array_fields(joints15: np.ndarray, stamp_ns: int,
                                 frame_id: str) -> dict[str, Any]:
     """geometry_msgs/PoseArray fields of 15 joints (metres), identity orientations.
@@ -301,9 +309,7 @@ def joints_to_pose_array_fields(joints15: np.ndarray, stamp_ns: int,
     elbow, wrist, right shoulder, elbow, wrist, left hip, knee, ankle, right hip, knee, ankle,
     head.
     """
-    joints15 = np.asarray(joints15, dtype=float)
-    if joints15.shape != (N_JOINTS, 3) or not np.all(np.isfinite(joints15)):
-        raise ValueError(f"expected finite ({N_JOINTS}, 3) joints, got shape {joints15.shape}")
+    joints15 = check_joints15(joints15)
     poses = [
         {
             "position": {"x": float(x), "y": float(y), "z": float(z)},

@@ -37,29 +37,25 @@
 
 from __future__ import annotations
 
+import array
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import cv2
 import numpy as np
-from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseArray, TransformStamped
+from geometry_msgs.msg import Pose, PoseArray, TransformStamped
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import Image, JointState
+from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hppf_ros import rep155
-from hppf_ros.data.messages import (
-    fill_message,
-    header_fields,
-    image_fields,
-    joints_to_pose_array_fields,
-    stamp_fields,
-)
+from hppf_ros.data.messages import check_joints15, fill_message, image_fields
 from hppf_ros.joints import BONES, LEFT_JOINTS, RIGHT_JOINTS
 from hppf_ros.model.kinematics import BodyPose
 from hppf_ros.model.shape import N_PARTS, BodyShape
+from hppf_ros.ros.message_parts import colour, points, set_header, set_xyz, set_xyzw
 from hppf_ros.ros.rep155_outputs import body_transform
 
 MARKER_LIFETIME_S = 0.5
@@ -81,21 +77,35 @@ def joint_state(params: np.ndarray, stamp_ns: int, frame_id: str, body_id: str) 
 
     ``frame_id`` is the world frame, the frame of the ``root_*`` values (as ``hppf track``).
     """
+    values = rep155.joint_state_values(params)
     msg = JointState()
-    fill_message(msg.header, header_fields(stamp_ns, frame_id))
+    set_header(msg.header, stamp_ns, frame_id)
     msg.name = rep155.joint_names(body_id)
-    msg.position = [float(v) for v in rep155.joint_state_values(params)]
+    msg.position = array.array("d", np.ascontiguousarray(values, dtype=float).tobytes())
     return msg
 
 
 def joints_pose_array(joints15: np.ndarray, stamp_ns: int, frame_id: str) -> PoseArray:
-    """``~/joints``: the 15 joints as a PoseArray (m)."""
-    return fill_message(PoseArray(), joints_to_pose_array_fields(joints15, stamp_ns, frame_id))
+    """``~/joints``: the 15 joints as a PoseArray (m), identity orientations.
+
+    The message of :func:`hppf_ros.data.messages.joints_to_pose_array_fields` (the bag
+    tools' field dict), written by attribute.
+    """
+    msg = no_joints(stamp_ns, frame_id)
+    poses = []
+    for xyz in check_joints15(joints15).tolist():
+        pose = Pose()
+        set_xyz(pose.position, xyz)
+        poses.append(pose)
+    msg.poses = poses
+    return msg
 
 
 def no_joints(stamp_ns: int, frame_id: str) -> PoseArray:
     """``~/joints`` of a frame set with nobody tracked (searching): no poses."""
-    return fill_message(PoseArray(), {"header": header_fields(stamp_ns, frame_id)})
+    msg = PoseArray()
+    set_header(msg.header, stamp_ns, frame_id)
+    return msg
 
 
 def body_pose(params: np.ndarray, stamp_ns: int, world_frame: str,
@@ -109,28 +119,26 @@ def body_pose(params: np.ndarray, stamp_ns: int, world_frame: str,
     return body_transform(params, stamp_ns, world_frame, body_id)
 
 
-def _rgba(rgb: Sequence[float], alpha: float = 1.0) -> dict[str, float]:
-    return {"r": float(rgb[0]), "g": float(rgb[1]), "b": float(rgb[2]), "a": float(alpha)}
-
-
-def _point(p: np.ndarray) -> dict[str, float]:
-    return {"x": float(p[0]), "y": float(p[1]), "z": float(p[2])}
-
-
 def _joint_colour(j: int) -> tuple[float, float, float]:
     if j in LEFT_JOINTS:
         return _LEFT_RGB
     return _RIGHT_RGB if j in RIGHT_JOINTS else _CENTRE_RGB
 
 
+#: The joints' point indices of the bones' LINE_LIST (two per bone).
+_BONE_POINTS = [i for bone in BONES for i in bone]
+_LIFETIME = divmod(int(MARKER_LIFETIME_S * 1e9), 1_000_000_000)
+
+
 def _marker(stamp_ns: int, frame_id: str, ns: str, marker_id: int, kind: int,
-            **fields: Any) -> Marker:
-    sec, nanosec = divmod(int(MARKER_LIFETIME_S * 1e9), 1_000_000_000)
-    msg = fill_message(Marker(), {
-        "header": header_fields(stamp_ns, frame_id), "ns": ns, "id": marker_id,
-        "type": kind, "action": Marker.ADD, **fields,
-    })
-    msg.lifetime = Duration(sec=sec, nanosec=nanosec)
+            scale: Sequence[float], color: ColorRGBA) -> Marker:
+    """An ADD marker with ``MARKER_LIFETIME_S``; its pose is the identity until set."""
+    msg = Marker()
+    set_header(msg.header, stamp_ns, frame_id)
+    msg.ns, msg.id, msg.type, msg.action = ns, marker_id, kind, Marker.ADD
+    set_xyz(msg.scale, scale)
+    msg.color = color
+    msg.lifetime.sec, msg.lifetime.nanosec = _LIFETIME
     return msg
 
 
@@ -160,30 +168,25 @@ def markers(joints15: np.ndarray, pose: BodyPose, shape: BodyShape,
     out = MarkerArray()
     if reset:
         clear = Marker()
-        fill_message(clear.header, header_fields(stamp_ns, frame_id))
+        set_header(clear.header, stamp_ns, frame_id)
         clear.action = Marker.DELETEALL
         out.markers.append(clear)
-    out.markers.append(_marker(
-        stamp_ns, frame_id, ns["joints"], 0, Marker.SPHERE_LIST,
-        pose={"orientation": {"w": 1.0}},
-        scale={"x": JOINT_DIAMETER_M, "y": JOINT_DIAMETER_M, "z": JOINT_DIAMETER_M},
-        color=_rgba(_CENTRE_RGB),
-        points=[_point(p) for p in joints15],
-        colors=[_rgba(_joint_colour(j)) for j in range(len(joints15))]))
-    out.markers.append(_marker(
-        stamp_ns, frame_id, ns["bones"], 0, Marker.LINE_LIST,
-        pose={"orientation": {"w": 1.0}}, scale={"x": BONE_WIDTH_M},
-        color=_rgba((1.0, 1.0, 1.0)),
-        points=[_point(joints15[i]) for bone in BONES for i in bone]))
+    joints = np.asarray(joints15, dtype=float)
+    sphere = _marker(stamp_ns, frame_id, ns["joints"], 0, Marker.SPHERE_LIST,
+                     (JOINT_DIAMETER_M,) * 3, colour(_CENTRE_RGB))
+    sphere.points = points(joints)
+    sphere.colors = [colour(_joint_colour(j)) for j in range(len(joints))]
+    bones = _marker(stamp_ns, frame_id, ns["bones"], 0, Marker.LINE_LIST,
+                    (BONE_WIDTH_M, 0.0, 0.0), colour((1.0, 1.0, 1.0)))
+    bones.points = points(joints[_BONE_POINTS])
+    out.markers += [sphere, bones]
     confidence = np.clip(np.nan_to_num(np.asarray(part_confidence, float)), 0.0, 1.0)
     for k, cyl in enumerate(part_cylinders(pose, shape)):
-        q = cyl["quaternion"]
-        out.markers.append(_marker(
-            stamp_ns, frame_id, ns["parts"], k, Marker.CYLINDER,
-            pose={"position": _point(cyl["centre"]),
-                  "orientation": dict(zip("xyzw", (float(v) for v in q), strict=True))},
-            scale=dict(zip("xyz", cyl["scale"], strict=True)),
-            color=_rgba(_PART_RGB, 0.2 + 0.6 * float(confidence[k]))))
+        part = _marker(stamp_ns, frame_id, ns["parts"], k, Marker.CYLINDER, cyl["scale"],
+                       colour(_PART_RGB, 0.2 + 0.6 * float(confidence[k])))
+        set_xyz(part.pose.position, cyl["centre"].tolist())
+        set_xyzw(part.pose.orientation, cyl["quaternion"].tolist())
+        out.markers.append(part)
     return out
 
 
@@ -195,7 +198,7 @@ def action_primitives(primitives: Mapping[str, int], stamp_ns: int,
         message=f"{len(primitives)} BFV(s) matched", hardware_id=body_id,
         values=[KeyValue(key=str(k), value=str(int(v))) for k, v in sorted(primitives.items())])
     msg = DiagnosticArray(status=[status])
-    fill_message(msg.header, {"stamp": stamp_fields(stamp_ns), "frame_id": ""})
+    set_header(msg.header, stamp_ns, "")
     return msg
 
 
@@ -206,7 +209,7 @@ def diagnostics(stamp_ns: int, name: str, hardware_id: str, level: bytes, messag
                               hardware_id=hardware_id,
                               values=[KeyValue(key=k, value=v) for k, v in values])
     msg = DiagnosticArray(status=[status])
-    fill_message(msg.header, {"stamp": stamp_fields(stamp_ns), "frame_id": ""})
+    set_header(msg.header, stamp_ns, "")
     return msg
 
 

@@ -43,10 +43,10 @@ from std_msgs.msg import String
 
 from hppf_ros import rep155
 from hppf_ros.camera import Camera
-from hppf_ros.data.messages import fill_message, header_fields
 from hppf_ros.errors import HppfError
 from hppf_ros.model.shape import BodyShape
 from hppf_ros.rep155_urdf import body_urdf
+from hppf_ros.ros.message_parts import set_header, set_xyz, set_xyzw
 
 try:
     from tf2_msgs.msg import TFMessage
@@ -86,14 +86,12 @@ def body_transform(params: np.ndarray, stamp_ns: int, parent_frame: str,
     translation, quat = rep155.body_root_transform(params)
     if translation.shape != (3,):
         raise ValueError(f"params: expected one pose (24,), got {np.shape(params)}")
-    return fill_message(TransformStamped(), {
-        "header": header_fields(stamp_ns, parent_frame),
-        "child_frame_id": rep155.body_frame(body_id),
-        "transform": {
-            "translation": dict(zip("xyz", (float(v) for v in translation), strict=True)),
-            "rotation": dict(zip("xyzw", (float(v) for v in quat), strict=True)),
-        },
-    })
+    msg = TransformStamped()
+    set_header(msg.header, stamp_ns, parent_frame)
+    msg.child_frame_id = rep155.body_frame(body_id)
+    set_xyz(msg.transform.translation, translation.tolist())
+    set_xyzw(msg.transform.rotation, quat.tolist())
+    return msg
 
 
 def tf_message(transforms: Sequence[TransformStamped]) -> Any:
@@ -107,8 +105,9 @@ def tracked_ids(body_ids: Sequence[str], stamp_ns: int, frame_id: str = "") -> A
     _require(HAVE_HRI_MSGS, "hri_msgs")
     for body_id in body_ids:
         rep155.check_body_id(body_id)
-    msg = IdsList(ids=list(body_ids))
-    fill_message(msg.header, header_fields(stamp_ns, frame_id))
+    msg = IdsList()
+    set_header(msg.header, stamp_ns, frame_id)
+    msg.ids = list(body_ids)
     return msg
 
 
@@ -119,8 +118,12 @@ def skeleton2d(joints15: np.ndarray, camera: Camera, stamp_ns: int, frame_id: st
     :func:`hppf_ros.rep155.skeleton2d_keypoints`.
     """
     _require(HAVE_HRI_MSGS, "hri_msgs")
-    keypoints = rep155.skeleton2d_keypoints(joints15, camera)
-    msg = Skeleton2D(skeleton=[NormalizedPointOfInterest2D(x=float(x), y=float(y), c=float(c))
-                               for x, y, c in keypoints])
-    fill_message(msg.header, header_fields(stamp_ns, frame_id))
+    points = []
+    for x, y, c in rep155.skeleton2d_keypoints(joints15, camera).tolist():
+        point = NormalizedPointOfInterest2D()
+        point.x, point.y, point.c = x, y, c
+        points.append(point)
+    msg = Skeleton2D()
+    set_header(msg.header, stamp_ns, frame_id)
+    msg.skeleton = points
     return msg
