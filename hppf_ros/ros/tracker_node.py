@@ -495,8 +495,10 @@ class TrackerNode(Node):
             with self._lock:
                 self._left_out[kind] += 1
                 count = self._left_out[kind]
-            self.warn(kind, f"{err} (camera left out of frame set {synced.stamp_ns}, the "
-                      f"others tracked; {count} so far)")
+            # throttled apart from a skip of the same kind: a set skipped for a camera's
+            # missing extrinsics must not hide that the next sets track without it
+            self.warn(f"left_out.{kind}", f"{err} (camera left out of frame set "
+                      f"{synced.stamp_ns}, the others tracked; {count} so far)")
         kept = {v.name for v in frame_set.views}
         headers = {self.cameras[i]: (header_stamp_ns(im), im.header.frame_id)
                    for i, im in zip(present, images, strict=True) if self.cameras[i] in kept}
@@ -721,13 +723,13 @@ class TrackerNode(Node):
         stamp, world = frame_set.stamp_ns, self.params.world_frame
         shape = self.session.tracker.shape
         pose = forward_kinematics(estimate.params, shape)
-        self.bodies.publish(body, estimate.params, estimate.joints15, shape, stamp,
-                            tracked=not estimate.lost,
-                            reference=self._reference_view(frame_set, headers))
+        body_pose = self.bodies.publish(body, estimate.params, estimate.joints15, shape, stamp,
+                                        tracked=not estimate.lost,
+                                        reference=self._reference_view(frame_set, headers))
         self.markers_pub.publish(outputs.markers(
             estimate.joints15, pose, shape, estimate.part_confidence, stamp, world, body,
             reset=step.new_body))
-        self.body_pose_pub.publish(outputs.body_pose(estimate.params, stamp, world, body))
+        self.body_pose_pub.publish(body_pose)  # the /tf transform: outputs.body_pose's
         self.primitives_pub.publish(outputs.action_primitives(estimate.action_primitives,
                                                               stamp, body))
         for view in frame_set.views:
