@@ -21,7 +21,9 @@ tests need. ``conftest.py`` already gave the session its own ROS_DOMAIN_ID.
 
 from __future__ import annotations
 
+import fcntl
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -48,6 +50,31 @@ def make_synthetic_bag(root: Path, seconds: float = 0.3, cameras: int = 2,
                              timeout=120)
         assert out.returncode == 0, f"hppf {cmd[0]} failed:\n{out.stdout}\n{out.stderr}"
     return bag
+
+
+def shared_synthetic_bag(tmp_path_factory, **params) -> Path:
+    """:func:`make_synthetic_bag` made once per test session and ``params``, for reading.
+
+    The ROS tests replay the same small bag; rendering and converting it (two ``hppf``
+    processes, ~5 s) once instead of in every module is the session's time. Shared by the
+    pytest-xdist workers through their common base directory, under a file lock; built
+    aside and renamed, so no caller sees a half-written bag. Callers must not change it
+    (copy it first, as the damaged-bag test does).
+    """
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent  # the directory all workers' base directories are in
+    key = "-".join(f"{k}{v}" for k, v in sorted(params.items())) or "default"
+    done = root / f"shared-bag-{key}"
+    with open(root / f"shared-bag-{key}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.is_dir():
+            partial = root / f"shared-bag-{key}.partial-{os.getpid()}"
+            shutil.rmtree(partial, ignore_errors=True)
+            partial.mkdir()
+            make_synthetic_bag(partial, **params)
+            partial.rename(done)
+    return done / "bag"
 
 
 class Process:

@@ -33,8 +33,8 @@ from ros_testing import (
     Probe,
     Process,
     diagnostic_values,
-    make_synthetic_bag,
     node_command,
+    shared_synthetic_bag,
     stamp_ns,
 )
 from sensor_msgs.msg import CameraInfo, Image
@@ -59,7 +59,7 @@ def stamp(k: int) -> int:
 
 @pytest.fixture(scope="module")
 def frame_sets(tmp_path_factory):
-    bag = make_synthetic_bag(tmp_path_factory.mktemp("bad_input"))
+    bag = shared_synthetic_bag(tmp_path_factory)
     with BagReader(bag) as reader:
         return list(reader.frame_sets())
 

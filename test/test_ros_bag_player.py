@@ -32,6 +32,7 @@ from ros_testing import (
     make_synthetic_bag,
     node_command,
     player_command,
+    shared_synthetic_bag,
     stamp_ns,
 )
 from rosgraph_msgs.msg import Clock
@@ -44,7 +45,7 @@ from hppf_ros.ros import qos
 
 @pytest.fixture(scope="module")
 def bag(tmp_path_factory):
-    return make_synthetic_bag(tmp_path_factory.mktemp("player"))
+    return shared_synthetic_bag(tmp_path_factory)
 
 
 @pytest.fixture(scope="module")

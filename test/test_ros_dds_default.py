@@ -25,8 +25,10 @@ import re
 import time
 
 import pytest
-from ros_testing import Process, console_script, make_synthetic_bag
+from ros_testing import Process, console_script
 
+from hppf_ros.data.synth.cache import default_sequence
+from hppf_ros.demo import convert
 from hppf_ros.ros import dds
 
 PROFILE = dds.shipped_profile()
@@ -53,8 +55,14 @@ def wait_for_line(process: Process, pattern: str, timeout_s: float) -> str | Non
 
 @pytest.fixture(scope="module")
 def bag(tmp_path_factory):
-    return make_synthetic_bag(tmp_path_factory.mktemp("dds"), seconds=0.5, cameras=4,
-                              width=656, height=490)
+    """The default sequence's first 10 frame sets (0.5 s; four 656x490 cameras), as a bag.
+
+    The sequence is rendered once per checkout and shared with the other tests; a sequence
+    of its own took ~30 s to render.
+    """
+    bag = tmp_path_factory.mktemp("dds") / "bag"
+    convert(default_sequence(), bag, 9)
+    return bag
 
 
 def test_every_frame_set_is_tracked_with_no_dds_setup(bag, tmp_path):

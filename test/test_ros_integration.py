@@ -29,7 +29,7 @@ import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray
-from ros_testing import Probe, Process, diagnostic_values, make_synthetic_bag, stamp_ns
+from ros_testing import Probe, Process, diagnostic_values, shared_synthetic_bag, stamp_ns
 from sensor_msgs.msg import JointState
 from test_packaging import prefix, ros2run_executables, run_env, workspace  # noqa: F401
 from visualization_msgs.msg import Marker, MarkerArray
@@ -43,11 +43,11 @@ JOINTS = "/hppf_tracker/joints"
 
 @pytest.fixture(scope="module")
 def bag(tmp_path_factory) -> Path:
-    return make_synthetic_bag(tmp_path_factory.mktemp("ros_integration"))
+    return shared_synthetic_bag(tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
-def params_file(bag) -> Path:
+def params_file(tmp_path_factory) -> Path:
     """The default YAML with few particles, no loss handling, reliable inputs."""
     repo = Path(__file__).resolve().parents[1]
     doc = yaml.safe_load((repo / "config" / "tracker.yaml").read_text())
@@ -57,7 +57,7 @@ def params_file(bag) -> Path:
     p["body_id"] = BODY_ID
     p["qos_overrides"] = {f"/{c}/{t}": {"subscription": {"reliability": "reliable"}}
                           for c in ("C1", "C2") for t in ("image_raw", "camera_info")}
-    path = bag.parent / "params.yaml"
+    path = tmp_path_factory.mktemp("ros_integration") / "params.yaml"
     path.write_text(yaml.safe_dump(doc))
     return path
 

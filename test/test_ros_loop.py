@@ -29,9 +29,9 @@ from ros_testing import (
     Probe,
     Process,
     diagnostic_values,
-    make_synthetic_bag,
     node_command,
     player_command,
+    shared_synthetic_bag,
     stamp_ns,
 )
 
@@ -49,8 +49,8 @@ def passes(stamps: list[int]) -> list[list[int]]:
     return out
 
 
-def test_looping_lockstep_replay_restarts_once_per_pass(tmp_path):
-    bag = make_synthetic_bag(tmp_path)
+def test_looping_lockstep_replay_restarts_once_per_pass(tmp_path, tmp_path_factory):
+    bag = shared_synthetic_bag(tmp_path_factory)
     params = tmp_path / "params.yaml"
     params.write_text(yaml.safe_dump({"hppf_tracker": {"ros__parameters": {
         "particles": 40, "diagnostics_period_s": 0.2,

@@ -36,9 +36,9 @@ from ros_testing import (
     Probe,
     Process,
     diagnostic_values,
-    make_synthetic_bag,
     node_command,
     player_command,
+    shared_synthetic_bag,
     stamp_ns,
 )
 from sensor_msgs.msg import JointState
@@ -85,7 +85,7 @@ def transform_of(tf):
 def run(tmp_path_factory):
     """Two lock-step plays of one bag through the node; what the probe and the graph saw."""
     tmp = tmp_path_factory.mktemp("ros_rep155")
-    bag = make_synthetic_bag(tmp)
+    bag = shared_synthetic_bag(tmp_path_factory)
     params = tmp / "params.yaml"
     params.write_text(yaml.safe_dump({"hppf_tracker": {"ros__parameters": {
         "particles": 40, "diagnostics_period_s": 0.2, "body_id": BODY,

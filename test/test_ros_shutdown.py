@@ -24,7 +24,7 @@ import signal
 
 import pytest
 from geometry_msgs.msg import PoseArray
-from ros_testing import Probe, Process, console_script, make_synthetic_bag
+from ros_testing import Probe, Process, console_script, shared_synthetic_bag
 
 JOINTS = "/hppf_tracker/joints"
 #: What the node and the player printed when rclpy's handler shut the context down under them.
@@ -33,7 +33,7 @@ SHUTDOWN_FAILURES = ("Traceback", "context is invalid", "Failed to publish", "tr
 
 @pytest.fixture(scope="module")
 def bag(tmp_path_factory):
-    return make_synthetic_bag(tmp_path_factory.mktemp("shutdown"))
+    return shared_synthetic_bag(tmp_path_factory)
 
 
 def failures(output: str) -> list[str]:
