@@ -65,7 +65,7 @@ from __future__ import annotations
 import functools
 import re
 import uuid
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -250,47 +250,33 @@ def _root(params: np.ndarray, torso: np.ndarray
     return yaw + g, roll, waist
 
 
+class _Frames(NamedTuple):
+    """What the joint states and the root transform are computed from, ``(N, ...)``."""
+
+    params: np.ndarray      # (N, 24)
+    rotations: np.ndarray   # (N, 10, 3, 3) part rotations (any shape's)
+    root_yaw: np.ndarray    # (N,) rad
+    root_roll: np.ndarray   # (N,) rad
+    waist: np.ndarray       # (N,) rad
+
+
+def _frames(params: np.ndarray) -> tuple[_Frames, tuple[int, ...]]:
+    """Forward kinematics and the root split of ``(..., 24)`` parameters, and their lead."""
+    p = check_params(params, "params").astype(float)
+    lead = p.shape[:-1]
+    p = p.reshape(-1, N_PARAMS)
+    rotations = forward_kinematics(p, _ANY_SHAPE).rotations
+    return _Frames(p, rotations, *_root(p, rotations[:, PART_INDEX["torso"]])), lead
+
+
 def joint_state_values(params: np.ndarray) -> np.ndarray:
     """JointState positions (rad) of ``(..., 24)`` parameters: ``(..., 20)``.
 
     In :func:`joint_names` order, angles about human_description's joint axes (module
     docstring), to be drawn under the ``body_<id>`` of :func:`body_root_transform`.
     """
-    p = check_params(params, "params").astype(float)
-    lead = p.shape[:-1]
-    p = p.reshape(-1, N_PARAMS)
-    pose = forward_kinematics(p, _ANY_SHAPE)
-    torso = pose.rotations[:, PART_INDEX["torso"]]
-    torso_t = np.swapaxes(torso, -1, -2)
-    root_yaw, root_roll, waist = _root(p, torso)
-    root_t = np.swapaxes(rot_z(root_yaw) @ rot_x(root_roll), -1, -2)
-    out = np.empty((len(p), N_JOINT_STATES))
-
-    def put(names: tuple[str, ...], values: list[np.ndarray]) -> None:
-        for name, v in zip(names, values, strict=True):
-            out[:, _COLUMN[name]] = v
-
-    out[:, _COLUMN["waist"]] = waist
-    hr, hy, hp = _xzy(torso_t @ pose.rotations[:, PART_INDEX["head"]])
-    put(("r_head", "y_head", "p_head"), [hr, hy, -hp])
-    for side, s in (("left", "l"), ("right", "r")):
-        mirror = _MIRROR if s == "r" else np.eye(3)
-        upper_arm = pose.rotations[:, PART_INDEX[f"{side}_upper_arm"]] @ _PART_TO_CHAIN
-        a, b, c = _zxz(mirror @ torso_t @ upper_arm @ mirror)
-        names = (f"{s}_y_shoulder", f"{s}_p_shoulder", f"{s}_r_shoulder")
-        put(names, _within_limits(names, (-a, b, c), _negate_first(
-            _alternative(a, b, c, proper=True))))
-        out[:, _COLUMN[f"{s}_elbow"]] = p[:, PARAM_INDEX[f"{side}_elbow_flexion"]]
-
-        thigh = pose.rotations[:, PART_INDEX[f"{side}_thigh"]] @ _PART_TO_CHAIN
-        a, b, c = _zxy(mirror @ root_t @ thigh @ mirror)
-        yaw_sign = -1.0 if s == "l" else 1.0
-        alt = _alternative(a, b, c, proper=False)
-        names = (f"{s}_y_hip", f"{s}_p_hip", f"{s}_r_hip")
-        put(names, _within_limits(names, (yaw_sign * a, b, -c),
-                                  (yaw_sign * alt[0], alt[1], -alt[2])))
-        out[:, _COLUMN[f"{s}_knee"]] = -p[:, PARAM_INDEX[f"{side}_knee_flexion"]]
-    return out.reshape(lead + (N_JOINT_STATES,))
+    frames, lead = _frames(params)
+    return _joint_values(frames).reshape(lead + (N_JOINT_STATES,))
 
 
 def body_root_transform(params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -300,16 +286,66 @@ def body_root_transform(params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     origin at the pelvis (the hip midpoint), x forward and z toward the head: the body's
     yaw plus the part of the torso lean the URDF's waist cannot take (module docstring).
     """
-    p = check_params(params, "params").astype(float)
-    lead = p.shape[:-1]
-    p = p.reshape(-1, N_PARAMS)
-    torso = forward_kinematics(p, _ANY_SHAPE).rotations[:, PART_INDEX["torso"]]
-    yaw, a, _ = _root(p, torso)
+    frames, lead = _frames(params)
+    translation, quat = _root_transform(frames)
+    return translation.reshape(lead + (3,)), quat.reshape(lead + (4,))
+
+
+def body_state(params: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`joint_state_values` and :func:`body_root_transform` of one kinematics pass.
+
+    Returns ``(values (..., 20) rad, translation (..., 3) m, quaternion (..., 4) x y z w)``,
+    each equal to what the two functions return; the node publishes both every step.
+    """
+    frames, lead = _frames(params)
+    translation, quat = _root_transform(frames)
+    return (_joint_values(frames).reshape(lead + (N_JOINT_STATES,)),
+            translation.reshape(lead + (3,)), quat.reshape(lead + (4,)))
+
+
+def _root_transform(frames: _Frames) -> tuple[np.ndarray, np.ndarray]:
+    """Translation ``(N, 3)`` m and quaternion ``(N, 4)`` of ``world -> body_<id>``."""
+    yaw, a = frames.root_yaw, frames.root_roll
     # q = q_z(yaw) * q_x(a)
     cz, sz, cx, sx = np.cos(yaw / 2), np.sin(yaw / 2), np.cos(a / 2), np.sin(a / 2)
     quat = np.stack([cz * sx, sz * sx, sz * cx, cz * cx], axis=-1)
-    translation = p[:, [PARAM_INDEX[n] for n in ("root_x", "root_y", "root_z")]]
-    return translation.reshape(lead + (3,)), quat.reshape(lead + (4,))
+    translation = frames.params[:, [PARAM_INDEX[n] for n in ("root_x", "root_y", "root_z")]]
+    return translation, quat
+
+
+def _joint_values(frames: _Frames) -> np.ndarray:
+    """The ``(N, 20)`` joint state values (rad) of :func:`joint_state_values`."""
+    p, rotations = frames.params, frames.rotations
+    torso = rotations[:, PART_INDEX["torso"]]
+    torso_t = np.swapaxes(torso, -1, -2)
+    root_t = np.swapaxes(rot_z(frames.root_yaw) @ rot_x(frames.root_roll), -1, -2)
+    out = np.empty((len(p), N_JOINT_STATES))
+
+    def put(names: tuple[str, ...], values: list[np.ndarray]) -> None:
+        for name, v in zip(names, values, strict=True):
+            out[:, _COLUMN[name]] = v
+
+    out[:, _COLUMN["waist"]] = frames.waist
+    hr, hy, hp = _xzy(torso_t @ rotations[:, PART_INDEX["head"]])
+    put(("r_head", "y_head", "p_head"), [hr, hy, -hp])
+    for side, s in (("left", "l"), ("right", "r")):
+        mirror = _MIRROR if s == "r" else np.eye(3)
+        upper_arm = rotations[:, PART_INDEX[f"{side}_upper_arm"]] @ _PART_TO_CHAIN
+        a, b, c = _zxz(mirror @ torso_t @ upper_arm @ mirror)
+        names = (f"{s}_y_shoulder", f"{s}_p_shoulder", f"{s}_r_shoulder")
+        put(names, _within_limits(names, (-a, b, c), _negate_first(
+            _alternative(a, b, c, proper=True))))
+        out[:, _COLUMN[f"{s}_elbow"]] = p[:, PARAM_INDEX[f"{side}_elbow_flexion"]]
+
+        thigh = rotations[:, PART_INDEX[f"{side}_thigh"]] @ _PART_TO_CHAIN
+        a, b, c = _zxy(mirror @ root_t @ thigh @ mirror)
+        yaw_sign = -1.0 if s == "l" else 1.0
+        alt = _alternative(a, b, c, proper=False)
+        names = (f"{s}_y_hip", f"{s}_p_hip", f"{s}_r_hip")
+        put(names, _within_limits(names, (yaw_sign * a, b, -c),
+                                  (yaw_sign * alt[0], alt[1], -alt[2])))
+        out[:, _COLUMN[f"{s}_knee"]] = -p[:, PARAM_INDEX[f"{side}_knee_flexion"]]
+    return out
 
 
 #: hri_msgs/Skeleton2D's 18 keypoints (OpenPose COCO order) -> our HumanEva joint, or None

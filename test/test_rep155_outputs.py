@@ -130,3 +130,16 @@ def test_tf_message_holds_the_body_transform():
     msg = out.tf_message([tf])
     back = deserialize_message(serialize_message(msg), type(msg))
     assert [t.child_frame_id for t in back.transforms] == ["body_k2"]
+
+
+def test_body_state_is_the_joint_values_and_root_transform_of_one_pass():
+    rng = np.random.default_rng(14)
+    for params in (rng.normal(0.0, 1.0, N_PARAMS), rng.normal(0.0, 1.0, (5, N_PARAMS))):
+        values, translation, quat = rep155.body_state(params)
+        root = rep155.body_root_transform(params)
+        assert values.tobytes() == rep155.joint_state_values(params).tobytes()
+        assert translation.tobytes() == root[0].tobytes() and quat.tobytes() == root[1].tobytes()
+        assert values.shape == params.shape[:-1] + (20,)
+    msg = out.root_transform(translation[0], quat[0], 10**9 + 7, "world", "b1")
+    built = out.body_transform(params[0], 10**9 + 7, "world", "b1")
+    assert msg == built and msg.child_frame_id == "body_b1"

@@ -31,6 +31,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from geometry_msgs.msg import TransformStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -103,26 +104,32 @@ class BodyOutputs:
 
     def publish(self, body_id: str, params: np.ndarray, joints15: np.ndarray,
                 shape: BodyShape, stamp_ns: int, tracked: bool,
-                reference: tuple[Camera, int, str] | None) -> None:
+                reference: tuple[Camera, int, str] | None) -> TransformStamped:
         """One estimate of ``body_id``: joint states, ``/tf``, the ids, the 2-D skeleton.
 
         ``params`` (24,) and ``joints15`` (15, 3) m are in the world frame, ``stamp_ns`` the
         frame set's stamp. ``tracked``: whether the body counts as tracked (not while its
         estimate is flagged lost). ``reference``: the skeleton2d camera with its image's
         stamp [ns] and frame id, or None when that camera is not in this frame set.
+        Returns the ``world -> body_<id>`` transform (what ``/tf`` carried, built also
+        without tf2_msgs), for the node's ``~/body_pose``: the joint states and it come
+        from one kinematics pass (:func:`hppf_ros.rep155.body_state`).
         """
         if body_id != self.body_id:
             self._start_body(body_id, shape)
+        values, translation, quat = rep155.body_state(params)
         self._per_body["joint_states"].publish(
-            outputs.joint_state(params, stamp_ns, self._world, body_id))
+            outputs.joint_state_of_values(values, stamp_ns, self._world, body_id))
+        transform = rep155_outputs.root_transform(translation, quat, stamp_ns, self._world,
+                                                  body_id)
         if self.tf_pub is not None:
-            self.tf_pub.publish(rep155_outputs.tf_message([
-                rep155_outputs.body_transform(params, stamp_ns, self._world, body_id)]))
+            self.tf_pub.publish(rep155_outputs.tf_message([transform]))
         if "skeleton2d" in self._per_body and reference is not None:
             camera, image_stamp, frame_id = reference
             self._per_body["skeleton2d"].publish(
                 rep155_outputs.skeleton2d(joints15, camera, image_stamp, frame_id))
         self._publish_ids([body_id] if tracked else [], stamp_ns)
+        return transform
 
     def nobody(self, stamp_ns: int) -> None:
         """No body in this frame set (searching): retire the last id's topics, list none."""

@@ -77,7 +77,13 @@ def joint_state(params: np.ndarray, stamp_ns: int, frame_id: str, body_id: str) 
 
     ``frame_id`` is the world frame, the frame of the ``root_*`` values (as ``hppf track``).
     """
-    values = rep155.joint_state_values(params)
+    return joint_state_of_values(rep155.joint_state_values(params), stamp_ns, frame_id,
+                                 body_id)
+
+
+def joint_state_of_values(values: np.ndarray, stamp_ns: int, frame_id: str,
+                          body_id: str) -> JointState:
+    """The JointState of :func:`hppf_ros.rep155.joint_state_values`' ``(20,)`` values (rad)."""
     msg = JointState()
     set_header(msg.header, stamp_ns, frame_id)
     msg.name = rep155.joint_names(body_id)
@@ -150,14 +156,12 @@ def part_cylinders(pose: BodyPose, shape: BodyShape) -> list[dict[str, Any]]:
     semi-axes (x) and that times the part's aspect (y).
     """
     quats = Rotation.from_matrix(pose.rotations).as_quat()  # (10, 4) x y z w
-    out = []
-    for k in range(N_PARTS):
-        length = float(shape.lengths[k])
-        centre = pose.origins[k] + pose.rotations[k][:, 2] * (length / 2)
-        dx = float(2 * shape.radii[k].mean())
-        out.append({"centre": centre, "quaternion": quats[k],
-                    "scale": (dx, dx * float(shape.aspect[k]), length)})
-    return out
+    lengths = np.asarray(shape.lengths, dtype=float)
+    centres = pose.origins + pose.rotations[:, :, 2] * (lengths / 2)[:, None]
+    dx = 2 * np.asarray(shape.radii, dtype=float).mean(axis=1)
+    scales = np.stack([dx, dx * np.asarray(shape.aspect, dtype=float), lengths], axis=1)
+    return [{"centre": centres[k], "quaternion": quats[k], "scale": tuple(scales[k].tolist())}
+            for k in range(N_PARTS)]
 
 
 def markers(joints15: np.ndarray, pose: BodyPose, shape: BodyShape,

@@ -86,6 +86,17 @@ def body_transform(params: np.ndarray, stamp_ns: int, parent_frame: str,
     translation, quat = rep155.body_root_transform(params)
     if translation.shape != (3,):
         raise ValueError(f"params: expected one pose (24,), got {np.shape(params)}")
+    return root_transform(translation, quat, stamp_ns, parent_frame, body_id)
+
+
+def root_transform(translation: np.ndarray, quat: np.ndarray, stamp_ns: int,
+                   parent_frame: str, body_id: str) -> TransformStamped:
+    """``parent_frame -> body_<id>`` of a root translation ``(3,)`` m and quaternion ``(4,)``.
+
+    The quaternion is x, y, z, w, as :func:`hppf_ros.rep155.body_root_transform` returns
+    it, or :func:`hppf_ros.rep155.body_state`, which gives the joint states of the same
+    kinematics pass (the node publishes both every step).
+    """
     msg = TransformStamped()
     set_header(msg.header, stamp_ns, parent_frame)
     msg.child_frame_id = rep155.body_frame(body_id)
