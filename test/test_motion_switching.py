@@ -52,8 +52,13 @@ def particles(walk):
     return walk[20] + rng.normal(0, 0.02, (400, N_PARAMS))
 
 
+#: The fixed velocity share (the default): the draws and moves below are written for it,
+#: whatever the defaults become.
+FIXED = dict(velocity_probability=0.5, velocity_reference=0.0, velocity_torso_cap=1.0)
+
+
 def _cfg(**kw):
-    return dataclasses.replace(MotionConfig(), **kw)
+    return dataclasses.replace(MotionConfig(), **{**FIXED, **kw})
 
 
 def test_diffusion_sigma_by_parameter_kind():
@@ -277,13 +282,26 @@ def test_share_by_speed_moves_that_fraction_of_the_particles():
     assert 0.276 < moved.mean() < 0.324                  # binomial(4000, 0.3): +-0.022 at 3 sd
 
 
-def test_share_by_speed_keeps_the_draws_and_a_tracker_run_is_deterministic(particles):
+def _track_walk(**motion: float) -> np.ndarray:
+    """Estimates of 5 frame sets of the default walk, 40 particles, seed 3, ``motion`` set."""
     from hppf_ros import pipeline
     from hppf_ros.config import TrackerConfig
     from hppf_ros.data.humaneva import HumanEvaSequence
     from hppf_ros.data.synth.cache import default_sequence
     from hppf_ros.session import TrackSession
 
+    seq = HumanEvaSequence(default_sequence(), "S2", "Combo", 1)
+    config = TrackerConfig(particles=40, seed=3)
+    for key, value in motion.items():
+        setattr(config.motion, key, value)
+    session = TrackSession(config, init_source="ground_truth", body_id="b0")
+    for cam in seq.camera_names:
+        session.set_background(cam, list(seq.background(cam)))
+    result = pipeline.run(session, (seq.frame_set(f) for f in seq.frame_ids[::3][:5]))
+    return np.array([s.estimate.params for s in result.steps])
+
+
+def test_share_by_speed_keeps_the_draws_and_a_tracker_run_is_deterministic(particles):
     # a tiny r0 gives every moving partition the full share: the same draws and moves as
     # the fixed share (r0 = 0), so adding the option changed nothing with it off
     h = _turning_history(0.2)
@@ -294,16 +312,8 @@ def test_share_by_speed_keeps_the_draws_and_a_tracker_run_is_deterministic(parti
             tiny.propagate(particles, part, h, np.random.default_rng(4)),
             fixed.propagate(particles, part, h, np.random.default_rng(4)))
 
-    seq = HumanEvaSequence(default_sequence(), "S2", "Combo", 1)
-
     def track(reference: float) -> np.ndarray:
-        config = TrackerConfig(particles=40, seed=3)
-        config.motion.velocity_reference = reference
-        session = TrackSession(config, init_source="ground_truth", body_id="b0")
-        for cam in seq.camera_names:
-            session.set_background(cam, list(seq.background(cam)))
-        result = pipeline.run(session, (seq.frame_set(f) for f in seq.frame_ids[::3][:5]))
-        return np.array([s.estimate.params for s in result.steps])
+        return _track_walk(**{**FIXED, "velocity_reference": reference})
 
     by_speed = track(1.0)
     np.testing.assert_array_equal(by_speed, track(1.0))          # same seed, same estimates
@@ -362,30 +372,16 @@ def test_torso_cap_moves_that_fraction_of_the_torso_particles():
 
 
 def test_torso_cap_off_is_todays_tracker_and_on_is_deterministic():
-    from hppf_ros import pipeline
-    from hppf_ros.config import TrackerConfig
-    from hppf_ros.data.humaneva import HumanEvaSequence
-    from hppf_ros.data.synth.cache import default_sequence
-    from hppf_ros.session import TrackSession
-
-    seq = HumanEvaSequence(default_sequence(), "S2", "Combo", 1)
-
-    def track(**motion: float) -> np.ndarray:
-        config = TrackerConfig(particles=40, seed=3)
-        for key, value in motion.items():
-            setattr(config.motion, key, value)
-        session = TrackSession(config, init_source="ground_truth", body_id="b0")
-        for cam in seq.camera_names:
-            session.set_background(cam, list(seq.background(cam)))
-        result = pipeline.run(session, (seq.frame_set(f) for f in seq.frame_ids[::3][:5]))
-        return np.array([s.estimate.params for s in result.steps])
-
+    track = _track_walk
     today = track()
-    np.testing.assert_array_equal(today, track(velocity_torso_cap=1.0))    # off: same bits
-    np.testing.assert_array_equal(today, track(velocity_torso_cap=0.5))    # >= the share
-    capped = track(velocity_torso_cap=0.2)
-    np.testing.assert_array_equal(capped, track(velocity_torso_cap=0.2))   # same seed
-    assert not np.array_equal(capped, today)                               # and it acts
+    np.testing.assert_array_equal(today, track(**FIXED))                  # the default
+    np.testing.assert_array_equal(today, track(velocity_torso_cap=0.5))   # >= the share
+    # the candidate of docs/accuracy.md: 0.75 by speed from one sd, the torso at most 0.5
+    by_speed = dict(velocity_probability=0.75, velocity_reference=1.0)
+    capped = track(**by_speed, velocity_torso_cap=0.5)
+    np.testing.assert_array_equal(capped, track(**by_speed, velocity_torso_cap=0.5))
+    assert not np.array_equal(capped, track(**by_speed))                  # the cap acts
+    assert not np.array_equal(capped, today)
 
 
 def test_torso_cap_refused_outside_zero_one():
