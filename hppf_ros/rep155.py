@@ -209,19 +209,25 @@ def _alternative(a: np.ndarray, b: np.ndarray, c: np.ndarray,
     return a + np.pi, (-b if proper else np.pi - b), c + np.pi
 
 
-def _within_limits(names: tuple[str, str, str],
+def _within_limits(names: tuple[str, ...],
                    *candidates: tuple[np.ndarray, ...]) -> list[np.ndarray]:
     """Of equivalent joint triples, the one least outside ``names``' limits (first on ties).
 
-    Each angle is first wrapped to within pi of its range's middle.
+    ``names`` are K joint triples (3K names) and each candidate holds 3K ``(N,)`` angles
+    in that order; every triple is chosen on its own, all K in one batch (one call per
+    estimate instead of one per triple). Each angle is first wrapped to within pi of its
+    range's middle.
     """
     low, high = _limits(names)
-    triples = np.ascontiguousarray(np.array(candidates, dtype=float).swapaxes(1, 2))
-    stack = _wrap_near(triples, low, high)                                # (C, N, 3)
-    outside = (np.maximum(low - stack, 0) + np.maximum(stack - high, 0)).sum(-1)
-    best = np.argmin(outside, axis=0)                                     # (N,)
-    chosen = stack[best, np.arange(len(best))]                            # (N, 3)
-    return [chosen[:, k] for k in range(3)]
+    k = len(names) // 3
+    values = np.ascontiguousarray(np.array(candidates, dtype=float).swapaxes(1, 2))
+    stack = _wrap_near(values, low, high)                                 # (C, N, 3K)
+    outside = (np.maximum(low - stack, 0) + np.maximum(stack - high, 0))
+    n_cand, n = stack.shape[:2]
+    best = np.argmin(outside.reshape(n_cand, n, k, 3).sum(-1), axis=0)    # (N, K)
+    chosen = stack.reshape(n_cand, n, k, 3)[best, np.arange(n)[:, None], np.arange(k)]
+    chosen = chosen.reshape(n, 3 * k)                                     # (N, 3K)
+    return [chosen[:, j] for j in range(3 * k)]
 
 
 @functools.cache
@@ -328,23 +334,27 @@ def _joint_values(frames: _Frames) -> np.ndarray:
     out[:, _COLUMN["waist"]] = frames.waist
     hr, hy, hp = _xzy(torso_t @ rotations[:, PART_INDEX["head"]])
     put(("r_head", "y_head", "p_head"), [hr, hy, -hp])
+    names: tuple[str, ...] = ()
+    first: list[np.ndarray] = []   # each triple's principal solution, then its alternative
+    second: list[np.ndarray] = []
     for side, s in (("left", "l"), ("right", "r")):
         mirror = _MIRROR if s == "r" else np.eye(3)
         upper_arm = rotations[:, PART_INDEX[f"{side}_upper_arm"]] @ _PART_TO_CHAIN
         a, b, c = _zxz(mirror @ torso_t @ upper_arm @ mirror)
-        names = (f"{s}_y_shoulder", f"{s}_p_shoulder", f"{s}_r_shoulder")
-        put(names, _within_limits(names, (-a, b, c), _negate_first(
-            _alternative(a, b, c, proper=True))))
+        names += (f"{s}_y_shoulder", f"{s}_p_shoulder", f"{s}_r_shoulder")
+        first += [-a, b, c]
+        second += _negate_first(_alternative(a, b, c, proper=True))
         out[:, _COLUMN[f"{s}_elbow"]] = p[:, PARAM_INDEX[f"{side}_elbow_flexion"]]
 
         thigh = rotations[:, PART_INDEX[f"{side}_thigh"]] @ _PART_TO_CHAIN
         a, b, c = _zxy(mirror @ root_t @ thigh @ mirror)
         yaw_sign = -1.0 if s == "l" else 1.0
         alt = _alternative(a, b, c, proper=False)
-        names = (f"{s}_y_hip", f"{s}_p_hip", f"{s}_r_hip")
-        put(names, _within_limits(names, (yaw_sign * a, b, -c),
-                                  (yaw_sign * alt[0], alt[1], -alt[2])))
+        names += (f"{s}_y_hip", f"{s}_p_hip", f"{s}_r_hip")
+        first += [yaw_sign * a, b, -c]
+        second += [yaw_sign * alt[0], alt[1], -alt[2]]
         out[:, _COLUMN[f"{s}_knee"]] = -p[:, PARAM_INDEX[f"{side}_knee_flexion"]]
+    put(names, _within_limits(names, tuple(first), tuple(second)))
     return out
 
 
