@@ -51,7 +51,7 @@ hppf_tracker:
       diffusion_head_rad: 0.03
       diffusion_arm_rad: 0.1
       diffusion_leg_rad: 0.1
-      velocity_probability: 0.5
+      velocity_probability: 0.75
       velocity_frames: 2
       velocity_partitions:
       - torso
@@ -60,8 +60,8 @@ hppf_tracker:
       - head
       - left_leg
       - right_leg
-      velocity_reference: 0.0
-      velocity_torso_cap: 1.0
+      velocity_reference: 1.0
+      velocity_torso_cap: 0.5
     filter:
       survival: 0.8
       velocity_gain: 1.0

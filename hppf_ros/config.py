@@ -274,7 +274,8 @@ class MotionConfig:
     ``velocity_reference`` r0 > 0 scales that share by the partition's speed: the full
     ``velocity_probability`` once a column moves by r0 diffusion sds per frame, less in
     proportion below (a slow limb keeps still particles); 0 = the fixed share.
-    ``velocity_torso_cap`` caps the torso partition's share (1 = no cap).
+    ``velocity_torso_cap`` caps the torso partition's share (1 = no cap). The defaults
+    (0.75 from one sd per frame, the torso at most 0.5) are measured in docs/accuracy.md.
     """
 
     clusters: int = _leaf(
@@ -309,7 +310,7 @@ class MotionConfig:
     diffusion_leg_rad: float = _leaf(
         0.1, "Diffusion standard deviation of the leg angles per frame [rad].", **_SIGMA)
     velocity_probability: float = _leaf(
-        0.5, "Probability per diffused particle of also moving its angles by the recent "
+        0.75, "Probability per diffused particle of also moving its angles by the recent "
         "angular velocity of the estimates.", **_PROBABILITY)
     velocity_frames: int = _leaf(
         2, "Estimates the angular velocity is averaged over; the tracker keeps 32.",
@@ -319,11 +320,11 @@ class MotionConfig:
         "Partitions whose diffused particles may move by the angular velocity.",
         choices=PARTITIONS, distinct=True)
     velocity_reference: float = _leaf(
-        0.0, "Speed r0 [diffusion sds per frame] at which a partition's velocity share "
+        1.0, "Speed r0 [diffusion sds per frame] at which a partition's velocity share "
         "reaches velocity_probability (less in proportion below); 0 = a fixed share.",
         low=0.0, high=100.0)
     velocity_torso_cap: float = _leaf(
-        1.0, "Highest velocity share of the torso partition (heading, spine), whatever its "
+        0.5, "Highest velocity share of the torso partition (heading, spine), whatever its "
         "speed; 1 = no cap, the torso's share as any partition's.", **_PROBABILITY)
 
 

@@ -371,17 +371,20 @@ def test_torso_cap_moves_that_fraction_of_the_torso_particles():
     assert 0.876 < np.isclose(arm, 0.4).mean() < 0.924  # binomial(4000, 0.9): +-0.014
 
 
-def test_torso_cap_off_is_todays_tracker_and_on_is_deterministic():
+def test_torso_cap_off_is_the_fixed_share_tracker_and_the_default_is_deterministic():
     track = _track_walk
-    today = track()
-    np.testing.assert_array_equal(today, track(**FIXED))                  # the default
-    np.testing.assert_array_equal(today, track(velocity_torso_cap=0.5))   # >= the share
-    # the candidate of docs/accuracy.md: 0.75 by speed from one sd, the torso at most 0.5
-    by_speed = dict(velocity_probability=0.75, velocity_reference=1.0)
-    capped = track(**by_speed, velocity_torso_cap=0.5)
-    np.testing.assert_array_equal(capped, track(**by_speed, velocity_torso_cap=0.5))
-    assert not np.array_equal(capped, track(**by_speed))                  # the cap acts
-    assert not np.array_equal(capped, today)
+    # a cap at or above the fixed share's 0.5 leaves that tracker bit for bit
+    fixed = track(**FIXED)
+    np.testing.assert_array_equal(fixed, track(**{**FIXED, "velocity_torso_cap": 0.5}))
+    # the default (docs/accuracy.md): 0.75 by speed from one sd per frame, the torso at
+    # most 0.5
+    default = track()
+    np.testing.assert_array_equal(default, track(velocity_probability=0.75,
+                                                 velocity_reference=1.0,
+                                                 velocity_torso_cap=0.5))
+    np.testing.assert_array_equal(default, track())                       # same seed
+    assert not np.array_equal(default, track(velocity_torso_cap=1.0))     # the cap acts
+    assert not np.array_equal(default, fixed)
 
 
 def test_torso_cap_refused_outside_zero_one():

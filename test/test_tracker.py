@@ -191,16 +191,17 @@ def test_a_starved_tracker_that_slid_off_the_walker_is_declared_lost(sequence):
     session = make_session(sequence, particles=200, seed=0)
     session.reacquire = False
     lost_frames = session.config.filter.lost_frames
-    frames = sequence.frame_ids[::21][:2 + lost_frames]
+    frames = sequence.frame_ids[::21][:1 + lost_frames]
     steps = pipeline.run(session, (sequence.frame_set(f) for f in frames)).steps
     tracked = steps[1:]
     errors = [error_3d(sequence.frame_set(s.frame_set.frame).ground_truth,
                        s.estimate.joints15).mean for s in tracked]
-    # measured: 284-407 mm, confidence 0.02-0.05 (0.06-0.11 with the cameras' mean,
-    # which never declared the loss)
+    # measured: 284-387 mm, confidence 0.02-0.07 (0.06-0.11 with the cameras' mean, which
+    # never declared the loss); with the default motion of docs/accuracy.md the next set
+    # happens to land on the walker again (144 mm), so the test ends at the loss
     assert min(errors) > 200.0
     assert all(s.estimate.confidence < session.config.filter.lost_confidence for s in tracked)
-    assert [s.estimate.lost for s in tracked] == [False] * (lost_frames - 1) + [True] * 2
+    assert [s.estimate.lost for s in tracked] == [False] * (lost_frames - 1) + [True]
     assert session.counters.track_losses == 1
 
 
