@@ -62,6 +62,7 @@ hppf_tracker:
       - right_leg
       velocity_reference: 1.0
       velocity_torso_cap: 0.5
+      velocity_spine_cap: 0.5
     filter:
       survival: 0.8
       velocity_gain: 1.0

@@ -274,8 +274,9 @@ class MotionConfig:
     ``velocity_reference`` r0 > 0 scales that share by the partition's speed: the full
     ``velocity_probability`` once a column moves by r0 diffusion sds per frame, less in
     proportion below (a slow limb keeps still particles); 0 = the fixed share.
-    ``velocity_torso_cap`` caps the torso partition's share (1 = no cap). The defaults
-    (0.75 from one sd per frame, the torso at most 0.5) are measured in docs/accuracy.md.
+    ``velocity_torso_cap`` caps the torso's share in its heading, ``velocity_spine_cap``
+    in its spine lean (1 = no cap). The defaults (0.75 from one sd per frame, the torso at
+    most 0.5 in both) are measured in docs/accuracy.md.
     """
 
     clusters: int = _leaf(
@@ -324,8 +325,12 @@ class MotionConfig:
         "reaches velocity_probability (less in proportion below); 0 = a fixed share.",
         low=0.0, high=100.0)
     velocity_torso_cap: float = _leaf(
-        0.5, "Highest velocity share of the torso partition (heading, spine), whatever its "
-        "speed; 1 = no cap, the torso's share as any partition's.", **_PROBABILITY)
+        0.5, "Highest velocity share of the torso's heading (body_yaw), whatever its "
+        "speed; 1 = no cap, the heading's share as any partition's.", **_PROBABILITY)
+    velocity_spine_cap: float = _leaf(
+        0.5, "Highest velocity share of the torso's spine lean (spine_tilt, spine_azimuth), "
+        "whatever its speed; 1 = no cap, the spine's share as any partition's.",
+        **_PROBABILITY)
 
 
 @dataclasses.dataclass

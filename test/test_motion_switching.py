@@ -54,11 +54,20 @@ def particles(walk):
 
 #: The fixed velocity share (the default): the draws and moves below are written for it,
 #: whatever the defaults become.
-FIXED = dict(velocity_probability=0.5, velocity_reference=0.0, velocity_torso_cap=1.0)
+FIXED = dict(velocity_probability=0.5, velocity_reference=0.0, velocity_torso_cap=1.0,
+             velocity_spine_cap=1.0)
 
 
 def _cfg(**kw):
     return dataclasses.replace(MotionConfig(), **{**FIXED, **kw})
+
+
+def _share(mm: MotionModel, velocity: np.ndarray, part: str) -> float | np.ndarray:
+    """The one velocity share of ``part`` (every column's, checked equal): float or (P,)."""
+    share = mm.velocity_share(velocity, part)
+    assert share.shape[-1] == len(PARTITION_INDEX[part])
+    np.testing.assert_array_equal(share, share[..., :1] + np.zeros_like(share))
+    return float(share[0]) if share.ndim == 1 else share[:, 0]
 
 
 def test_diffusion_sigma_by_parameter_kind():
@@ -244,27 +253,27 @@ def test_velocity_share_by_speed_in_diffusion_sigmas():
                                 diffusion_arm_rad=0.1, diffusion_yaw_rad=0.05))
     arm = "right_arm"
     v = np.zeros(N_PARAMS)
-    assert mm.velocity_share(v, arm) == 0.0                       # a still arm: none
+    assert _share(mm, v, arm) == 0.0                       # a still arm: none
     v[PARAM_INDEX["right_elbow_flexion"]] = 0.05
-    assert mm.velocity_share(v, arm) == pytest.approx(0.4)
+    assert _share(mm, v, arm) == pytest.approx(0.4)
     v[PARAM_INDEX["right_shoulder_flexion"]] = -0.02              # the fastest column counts
-    assert mm.velocity_share(v, arm) == pytest.approx(0.4)
+    assert _share(mm, v, arm) == pytest.approx(0.4)
     v[PARAM_INDEX["right_elbow_flexion"]] = 0.3                   # a punch: capped at 0.8
-    assert mm.velocity_share(v, arm) == pytest.approx(0.8)
+    assert _share(mm, v, arm) == pytest.approx(0.8)
     # the torso: a 0.01 rad per frame turn of the 0.05 rad yaw sigma is a fifth
     v[PARAM_INDEX["body_yaw"]] = 0.01
-    assert mm.velocity_share(v, "torso") == pytest.approx(0.16)
+    assert _share(mm, v, "torso") == pytest.approx(0.16)
     # r0 = 2 halves every ratio; per-particle velocities give a share per particle
     mm2 = MotionModel(None, _cfg(velocity_probability=0.8, velocity_reference=2.0))
     per = np.zeros((3, N_PARAMS))
     per[:, PARAM_INDEX["right_elbow_flexion"]] = [0.0, 0.1, 0.5]
-    np.testing.assert_allclose(mm2.velocity_share(per, arm), [0.0, 0.4, 0.8])
+    np.testing.assert_allclose(_share(mm2, per, arm), [0.0, 0.4, 0.8])
     # a column without diffusion is fast as soon as it moves; r0 = 0 is the fixed share
     still = MotionModel(None, _cfg(velocity_probability=0.8, velocity_reference=1.0,
                                    diffusion_arm_rad=0.0))
-    assert still.velocity_share(v, arm) == 0.8
-    assert still.velocity_share(np.zeros(N_PARAMS), arm) == 0.0
-    assert MotionModel(None, _cfg(velocity_probability=0.8)).velocity_share(v, arm) == 0.8
+    assert _share(still, v, arm) == 0.8
+    assert _share(still, np.zeros(N_PARAMS), arm) == 0.0
+    assert _share(MotionModel(None, _cfg(velocity_probability=0.8)), v, arm) == 0.8
 
 
 def test_share_by_speed_moves_that_fraction_of_the_particles():
@@ -327,35 +336,40 @@ def test_velocity_reference_refused_when_negative_or_not_finite():
             MotionModel(None, _cfg(velocity_reference=bad))
 
 
+def _both(cap: float) -> dict[str, float]:
+    """Both torso caps (heading and spine) at ``cap``: the one torso cap of before."""
+    return dict(velocity_torso_cap=cap, velocity_spine_cap=cap)
+
+
 def test_torso_cap_limits_only_the_torsos_share():
     # p 0.75 from one sigma per frame, the torso at most 0.5: a 180-degree turn's heading
     # (0.2 rad per frame, 4 yaw sigmas) and a punching elbow (0.3 rad, 3 arm sigmas)
     mm = MotionModel(None, _cfg(velocity_probability=0.75, velocity_reference=1.0,
-                                velocity_torso_cap=0.5, diffusion_yaw_rad=0.05,
+                                **_both(0.5), diffusion_yaw_rad=0.05,
                                 diffusion_arm_rad=0.1))
     v = np.zeros(N_PARAMS)
     v[PARAM_INDEX["body_yaw"]] = 0.2
     v[PARAM_INDEX["right_elbow_flexion"]] = 0.3
-    assert mm.velocity_share(v, "torso") == 0.5
-    assert mm.velocity_share(v, "right_arm") == pytest.approx(0.75)
+    assert _share(mm, v, "torso") == 0.5
+    assert _share(mm, v, "right_arm") == pytest.approx(0.75)
     # below the cap the speed rule holds: 0.01 rad per frame is a fifth of the yaw sigma
     v[PARAM_INDEX["body_yaw"]] = 0.01
-    assert mm.velocity_share(v, "torso") == pytest.approx(0.15)
+    assert _share(mm, v, "torso") == pytest.approx(0.15)
     per = np.zeros((3, N_PARAMS))
     per[:, PARAM_INDEX["body_yaw"]] = [0.0, 0.02, 0.2]
-    np.testing.assert_allclose(mm.velocity_share(per, "torso"), [0.0, 0.3, 0.5])
+    np.testing.assert_allclose(_share(mm, per, "torso"), [0.0, 0.3, 0.5])
     # with the fixed share (r0 = 0) the torso gets the cap, the limbs the share
-    fixed = MotionModel(None, _cfg(velocity_probability=0.75, velocity_torso_cap=0.5))
-    assert (fixed.velocity_share(v, "torso"), fixed.velocity_share(v, "left_leg")) == (0.5, 0.75)
+    fixed = MotionModel(None, _cfg(velocity_probability=0.75, **_both(0.5)))
+    assert (_share(fixed, v, "torso"), _share(fixed, v, "left_leg")) == (0.5, 0.75)
     # a cap above the share changes nothing
-    assert MotionModel(None, _cfg(velocity_probability=0.4, velocity_torso_cap=0.6)
-                       ).velocity_share(v, "torso") == 0.4
+    assert _share(MotionModel(None, _cfg(velocity_probability=0.4, **_both(0.6))),
+                  v, "torso") == 0.4
 
 
 def test_torso_cap_moves_that_fraction_of_the_torso_particles():
     h = _turning_history(0.2)
     capped = MotionModel(None, _cfg(velocity_probability=0.9, velocity_reference=1.0,
-                                    velocity_torso_cap=0.3))
+                                    **_both(0.3)))
     off = MotionModel(None, _cfg(velocity_probability=0.0))
     p = np.zeros((4000, N_PARAMS))
     col = PARAM_INDEX["body_yaw"]
@@ -373,26 +387,106 @@ def test_torso_cap_moves_that_fraction_of_the_torso_particles():
 
 def test_torso_cap_off_is_the_fixed_share_tracker_and_the_default_is_deterministic():
     track = _track_walk
-    # a cap at or above the fixed share's 0.5 leaves that tracker bit for bit
+    # caps at or above the fixed share's 0.5 leave that tracker bit for bit
     fixed = track(**FIXED)
-    np.testing.assert_array_equal(fixed, track(**{**FIXED, "velocity_torso_cap": 0.5}))
+    np.testing.assert_array_equal(fixed, track(**{**FIXED, **_both(0.5)}))
     # the default (docs/accuracy.md): 0.75 by speed from one sd per frame, the torso at
-    # most 0.5
+    # most 0.5 in heading and spine
     default = track()
     np.testing.assert_array_equal(default, track(velocity_probability=0.75,
-                                                 velocity_reference=1.0,
-                                                 velocity_torso_cap=0.5))
+                                                 velocity_reference=1.0, **_both(0.5)))
     np.testing.assert_array_equal(default, track())                       # same seed
-    assert not np.array_equal(default, track(velocity_torso_cap=1.0))     # the cap acts
+    assert not np.array_equal(default, track(velocity_torso_cap=1.0))     # each cap acts
+    assert not np.array_equal(default, track(velocity_spine_cap=1.0))
     assert not np.array_equal(default, fixed)
 
 
-def test_torso_cap_refused_outside_zero_one():
+def test_heading_and_spine_caps_per_column():
+    # p 0.75 from one sigma per frame (all torso angles 0.05 rad), the heading at most
+    # 0.5, the spine uncapped: a turn at 0.2 rad per frame (4 sigmas) gives the heading
+    # 0.5 and the spine lean the full 0.75; the position columns take the heading's cap
+    mm = MotionModel(None, _cfg(velocity_probability=0.75, velocity_reference=1.0,
+                                velocity_torso_cap=0.5, velocity_spine_cap=1.0,
+                                diffusion_yaw_rad=0.05, diffusion_spine_rad=0.05))
+    cols = PARTITION_INDEX["torso"]
+    spine = np.isin(cols, [PARAM_INDEX["spine_tilt"], PARAM_INDEX["spine_azimuth"]])
+    np.testing.assert_array_equal(mm.velocity_caps("torso"), np.where(spine, 1.0, 0.5))
+    np.testing.assert_array_equal(mm.velocity_caps("left_arm"), 1.0)
+    v = np.zeros(N_PARAMS)
+    v[PARAM_INDEX["body_yaw"]] = 0.2
+    np.testing.assert_allclose(mm.velocity_share(v, "torso"), np.where(spine, 0.75, 0.5))
+    # the speed is the partition's: a lean at 0.02 rad per frame alone (0.4 sigma) gives
+    # both groups 0.3, under both caps
+    v[PARAM_INDEX["body_yaw"]] = 0.0
+    v[PARAM_INDEX["spine_tilt"]] = -0.02
+    np.testing.assert_allclose(mm.velocity_share(v, "torso"), 0.3)
+    # per particle: (P, n_cols)
+    per = np.zeros((2, N_PARAMS))
+    per[:, PARAM_INDEX["spine_azimuth"]] = [0.01, 0.1]
+    np.testing.assert_allclose(mm.velocity_share(per, "torso"),
+                               [np.full(len(cols), 0.15), np.where(spine, 0.75, 0.5)])
+    # the fixed share (r0 = 0): each group its cap or the share
+    fixed = MotionModel(None, _cfg(velocity_probability=0.75, velocity_torso_cap=0.2,
+                                   velocity_spine_cap=0.6))
+    np.testing.assert_allclose(fixed.velocity_share(v, "torso"), np.where(spine, 0.6, 0.2))
+
+
+def _leaning_turn(frames: int = 4) -> np.ndarray:
+    """Estimates turning at 0.2 rad per frame while the spine tilts by 0.1 rad per frame."""
+    h = _turning_history(0.2, frames)
+    h[:, PARAM_INDEX["spine_tilt"]] = 0.1 * np.arange(frames)
+    return h
+
+
+def test_heading_and_spine_caps_move_those_fractions_with_one_draw():
+    # p 0.9, the heading at most 0.3, the spine at most 0.6: of 4000 particles about 30 %
+    # move their heading, 60 % their spine, and every one that moves its heading also
+    # moves its spine (one draw per particle, below 0.3 is below 0.6)
+    h = _leaning_turn()
+    capped = MotionModel(None, _cfg(velocity_probability=0.9, velocity_reference=1.0,
+                                    velocity_torso_cap=0.3, velocity_spine_cap=0.6))
+    off = MotionModel(None, _cfg(velocity_probability=0.0))
+    p = np.zeros((4000, N_PARAMS))
+    shift = (capped.propagate(p, "torso", h, np.random.default_rng(2))
+             - off.propagate(p, "torso", h, np.random.default_rng(2)))
+    heading = np.isclose(shift[:, PARAM_INDEX["body_yaw"]], 0.2)
+    tilt = np.isclose(shift[:, PARAM_INDEX["spine_tilt"]], 0.1)
+    assert np.all(heading | np.isclose(shift[:, PARAM_INDEX["body_yaw"]], 0.0, atol=1e-12))
+    assert np.all(tilt | np.isclose(shift[:, PARAM_INDEX["spine_tilt"]], 0.0, atol=1e-12))
+    assert 0.276 < heading.mean() < 0.324                # binomial(4000, 0.3): +-0.022 at 3 sd
+    assert 0.573 < tilt.mean() < 0.627                   # binomial(4000, 0.6): +-0.023
+    assert np.all(tilt[heading])
+    np.testing.assert_array_equal(shift[:, :3], 0.0)    # the position has no velocity move
+
+
+def test_equal_caps_move_the_whole_torso_or_none_as_the_one_cap_did():
+    # the one-cap rule of before, written out: a diffused particle moves every torso angle
+    # by the velocity if one draw is below min(p share by speed, cap); the same draws
+    h = _leaning_turn()
+    cfg = _cfg(velocity_probability=0.75, velocity_reference=1.0, **_both(0.4))
+    mm = MotionModel(None, cfg)
+    p = np.random.default_rng(7).normal(0, 0.1, (500, N_PARAMS))
+    out = mm.propagate(p, "torso", h, np.random.default_rng(11))
+    rng = np.random.default_rng(11)
+    cols = PARTITION_INDEX["torso"]
+    rng.random(len(p))                                           # the switch (no APM)
+    step = mm.sigma[cols] * rng.standard_normal((len(p), len(cols)))
+    velocity = mm.angular_velocity(h)
+    ratio = np.abs(velocity[cols]) / mm.sigma[cols]
+    moving = rng.random(len(p)) < min(0.75 * min(1.0, ratio.max()), 0.4)
+    step[moving] += velocity[cols]
+    expected = p.copy()
+    expected[:, cols] = p[:, cols] + step
+    np.testing.assert_array_equal(out, expected)
+
+
+def test_torso_caps_refused_outside_zero_one():
     from hppf_ros.config import ConfigError, TrackerConfig, with_overrides
 
-    for bad in (-0.1, 1.5, float("nan")):
-        with pytest.raises(ValueError, match=r"^motion\.velocity_torso_cap: .*got"):
-            MotionModel(None, _cfg(velocity_torso_cap=bad))
-        with pytest.raises(ConfigError) as err:
-            with_overrides(TrackerConfig(), {"motion.velocity_torso_cap": bad})
-        assert str(err.value).startswith("motion.velocity_torso_cap: got ")
+    for key in ("velocity_torso_cap", "velocity_spine_cap"):
+        for bad in (-0.1, 1.5, float("nan")):
+            with pytest.raises(ValueError, match=rf"^motion\.{key}: .*got"):
+                MotionModel(None, _cfg(**{key: bad}))
+            with pytest.raises(ConfigError) as err:
+                with_overrides(TrackerConfig(), {f"motion.{key}": bad})
+            assert str(err.value).startswith(f"motion.{key}: got ")

@@ -67,12 +67,19 @@ particle of a limb that is nearly still is a particle spent on a noisy velocity)
 number could not serve both. Scaling by the speed in sigma units gives a fast limb the
 full share and a still one almost none. Measured: docs/accuracy.md.
 
-Torso cap (``velocity_torso_cap`` < 1): the torso's share (root heading and spine; its
-position has no angular velocity) is at most that, whatever the speed. The speed scaling
-is per partition already, so in a turn the heading, several sigma per frame, gets the
-full share like a punching arm; the cap lets the limbs have a large share while the
-torso, which carries the whole body and whose wrong move costs every joint, keeps a small
-one.
+Torso caps (``velocity_torso_cap``, ``velocity_spine_cap`` < 1): the torso's share is at
+most ``velocity_torso_cap`` in its heading (``body_yaw``) and at most
+``velocity_spine_cap`` in its spine lean (``spine_tilt``, ``spine_azimuth``), whatever the
+speed (its position has no angular velocity). The speed scaling is per partition, so in a
+turn the heading, several sigma per frame, gets the full share like a punching arm; the
+caps let the limbs have a large share while the torso, which carries the whole body and
+whose wrong move costs every joint, keeps a small one. Two caps because the torso's two
+groups want different things: the turn is carried by the heading, the punch by the trunk
+leaning into each throw (docs/accuracy.md). Both groups take the share from the speed of
+the whole partition (its fastest column, as every partition) and one draw per particle
+decides both (a particle moves its heading if the draw is below the heading's share, its
+spine if below the spine's), so with equal caps a particle moves all its torso angles or
+none, as with the one cap before.
 """
 
 from __future__ import annotations
@@ -105,6 +112,9 @@ ALL = "all"
 #: Columns the angular-velocity move may shift: the angles (the root position has the
 #: filters' own velocity drift).
 _ANGLE = np.array([p.unit == "rad" for p in PARAMS])
+#: The torso's spine-lean columns (``velocity_spine_cap``); its other columns take
+#: ``velocity_torso_cap`` (the heading; the position has no angular velocity).
+_SPINE = np.array([p.name in ("spine_tilt", "spine_azimuth") for p in PARAMS])
 
 
 def diffusion_sigma(config: MotionConfig) -> np.ndarray:
@@ -174,7 +184,7 @@ class MotionModel:
                                f"model has D={apm.length}; train one with "
                                f"`hppf train-apm -D {self.config.length}`")
         for key in ("switching_probability", "difference_probability", "segment_probability",
-                    "velocity_probability", "velocity_torso_cap"):
+                    "velocity_probability", "velocity_torso_cap", "velocity_spine_cap"):
             value = getattr(self.config, key)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"motion.{key}: expected a probability in [0, 1], got {value}")
@@ -212,26 +222,38 @@ class MotionModel:
         k = min(int(self.config.velocity_frames), h.shape[-2] - 1)
         return np.where(_ANGLE, (h[..., -1, :] - h[..., -1 - k, :]) / k, 0.0)
 
-    def velocity_share(self, velocity: np.ndarray, part: str) -> float | np.ndarray:
-        """Probability that a diffused particle of partition ``part`` moves by ``velocity``.
+    def velocity_caps(self, part: str) -> np.ndarray:
+        """Highest velocity share per column of partition ``part`` ``(n_cols,)``.
 
-        ``velocity``: :meth:`angular_velocity`, ``(24,)`` rad per frame (a float back) or
-        ``(P, 24)`` (a ``(P,)`` share per particle). ``velocity_probability`` itself when
-        ``velocity_reference`` is 0, else that times ``min(1, max_c |v_c| / (r0 sigma_c))``
-        over the partition's columns ``c`` (a column without diffusion counts as fast once
-        it moves at all); the torso's share at most ``velocity_torso_cap``.
+        1 outside the torso; in the torso ``velocity_spine_cap`` on the spine lean and
+        ``velocity_torso_cap`` on the rest (the heading).
+        """
+        cols = PARTITION_INDEX[part]
+        if part != "torso":
+            return np.ones(len(cols))
+        return np.where(_SPINE[cols], self.config.velocity_spine_cap,
+                        self.config.velocity_torso_cap)
+
+    def velocity_share(self, velocity: np.ndarray, part: str) -> np.ndarray:
+        """Probability per column that a diffused particle of ``part`` moves by ``velocity``.
+
+        ``velocity``: :meth:`angular_velocity`, ``(24,)`` rad per frame (an ``(n_cols,)``
+        share back, one per column of the partition) or ``(P, 24)`` (``(P, n_cols)``).
+        ``velocity_probability`` itself when ``velocity_reference`` is 0, else that times
+        ``min(1, max_c |v_c| / (r0 sigma_c))`` over the partition's columns ``c`` (a column
+        without diffusion counts as fast once it moves at all); each column at most its
+        :meth:`velocity_caps`.
         """
         p_max = self.config.velocity_probability
         r0 = self.config.velocity_reference
-        cap = self.config.velocity_torso_cap if part == "torso" else 1.0
+        caps = self.velocity_caps(part)
         if r0 == 0.0:
-            return min(p_max, cap)
+            return np.minimum(p_max, caps)
         cols = PARTITION_INDEX[part]
         speed = np.abs(np.asarray(velocity)[..., cols])
         scale = r0 * self.sigma[cols]
         ratio = np.divide(speed, scale, out=np.where(speed > 0, np.inf, 0.0), where=scale > 0)
-        share = np.minimum(p_max * np.minimum(1.0, ratio.max(axis=-1)), cap)
-        return float(share) if share.ndim == 0 else share
+        return np.minimum(p_max * np.minimum(1.0, ratio.max(axis=-1))[..., None], caps)
 
     def propagate(self, particles: np.ndarray, part: str | np.ndarray,
                   history: np.ndarray | None, rng: np.random.Generator,
@@ -262,8 +284,10 @@ class MotionModel:
         velocity = self.angular_velocity(history) if isinstance(part, str) \
             and part in self._velocity_parts and self.config.velocity_probability > 0 else None
         if velocity is not None:
-            moving = ~use_ap & (rng.random(n) < self.velocity_share(velocity, part))
-            step[moving] += np.broadcast_to(velocity, (n, N_PARAMS))[moving][:, cols]
+            draw = rng.random(n)[:, None]
+            moving = ~use_ap[:, None] & (draw < self.velocity_share(velocity, part))
+            np.add(step, np.broadcast_to(velocity, (n, N_PARAMS))[:, cols], out=step,
+                   where=moving)
         diffuse = ~use_ap[:, None] | ~np.isin(cols, ap_cols)[None, :]
         out[:, cols] = parts[:, cols] + np.where(diffuse, step, 0.0).astype(parts.dtype)
         if len(options) > 1:
