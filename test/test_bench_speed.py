@@ -110,7 +110,11 @@ def test_ratios_and_targets_from_results():
         dict(r, p95_ms=50.0, evaluations_per_s=1.0) for r in results], "baseline": None,
         "targets": t})
     assert "| hppf | 200 | 4 | 25.0 | 50.0 |" in md
-    assert "**not met**" in md and "**met**" in md
+    # the report's limits are the JSON's: they once said 50 / 200 ms and 1536 MB while
+    # the JSON judged against 28 / 80 / 500 (39 ms was reported "<= 50 ms: not met")
+    assert "| median at 200 particles x 4 cameras (hppf) | ≤ 28 ms | 25.0 | **met** |" in md
+    assert "| median at 1000 particles x 4 cameras (hppf) | ≤ 80 ms | 250.0 | **not met** |" in md
+    assert "| peak resident memory, any configuration | ≤ 500 MB | 1600 | **not met** |" in md
 
 
 def test_unbatched_likelihood_gives_the_batched_numbers():

@@ -110,13 +110,14 @@ def speed_markdown(result: Mapping[str, Any]) -> str:
     if t:
         out += ["", "## Targets", "",
                 markdown_table(["target", "limit", "measured", "status"], [
-                    ["median at 200 particles x 4 cameras (hppf)", "≤ 50 ms",
-                     _num(t["median_ms_200x4"]["measured"]), _yes(t["median_ms_200x4"]["met"])],
-                    ["median at 1000 particles x 4 cameras (hppf)", "≤ 200 ms",
-                     _num(t["median_ms_1000x4"]["measured"]),
-                     _yes(t["median_ms_1000x4"]["met"])],
-                    ["peak resident memory, any configuration", "< 1536 MB",
-                     _num(t["peak_rss_mb"]["measured"], 0), _yes(t["peak_rss_mb"]["met"])],
+                    [what, f"≤ {t[key]['target']:g} {unit}", _num(t[key]["measured"], digits),
+                     _yes(t[key]["met"])]
+                    for key, what, unit, digits in (
+                        ("median_ms_200x4", "median at 200 particles x 4 cameras (hppf)",
+                         "ms", 1),
+                        ("median_ms_1000x4", "median at 1000 particles x 4 cameras (hppf)",
+                         "ms", 1),
+                        ("peak_rss_mb", "peak resident memory, any configuration", "MB", 0))
                 ])]
     return "\n".join(out) + "\n"
 
