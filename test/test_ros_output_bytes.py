@@ -149,17 +149,25 @@ def test_joint_state(steps):
             "header": header_fields(STAMP, "world"), "name": rep155.joint_names(BODY),
             "position": rep155.joint_state_values(params)})
         assert_same_on_the_wire(outputs.joint_state(params, STAMP, "world", BODY), reference)
+        # the node's path (BodyOutputs.publish): one kinematics pass for both messages
+        values, _, _ = rep155.body_state(params)
+        assert_same_on_the_wire(
+            outputs.joint_state_of_values(values, STAMP, "world", BODY), reference)
 
 
 def test_body_pose_and_tf(steps):
     for step in steps:
         params = step["estimate"].params
         reference = reference_transform(params)
-        assert_same_on_the_wire(outputs.body_pose(params, STAMP, "world", BODY), reference)
+        assert_same_on_the_wire(rep155_outputs.body_transform(params, STAMP, "world", BODY),
+                                reference)
+        # the node's ~/body_pose and /tf transform (BodyOutputs.publish)
+        _, translation, quat = rep155.body_state(params)
+        node = rep155_outputs.root_transform(translation, quat, STAMP, "world", BODY)
+        assert_same_on_the_wire(node, reference)
         if rep155_outputs.HAVE_TF2_MSGS:
-            built = rep155_outputs.tf_message([
-                rep155_outputs.body_transform(params, STAMP, "world", BODY)])
-            assert_same_on_the_wire(built, rep155_outputs.TFMessage(transforms=[reference]))
+            assert_same_on_the_wire(rep155_outputs.tf_message([node]),
+                                    rep155_outputs.TFMessage(transforms=[reference]))
 
 
 @needs_hri

@@ -38,7 +38,7 @@ from hppf_ros.joints import BONES, JOINT_INDEX
 from hppf_ros.model.kinematics import forward_kinematics
 from hppf_ros.model.params import N_PARAMS, PARAM_INDEX
 from hppf_ros.model.shape import BodyShape
-from hppf_ros.ros import outputs, qos
+from hppf_ros.ros import outputs, qos, rep155_outputs
 from hppf_ros.ros.bag_player import cdr_header_stamp_ns, message_class
 from hppf_ros.ros.inputs import FrameAssembler, error_kind
 from hppf_ros.ros.mailbox import LatestSlot
@@ -87,7 +87,7 @@ def test_joint_state_names_and_values(body):
 
 def test_body_pose_is_the_yaw_about_z_at_the_pelvis(body):
     params, _, pose = body
-    tf = outputs.body_pose(params, STAMP, "world", "abc12")
+    tf = rep155_outputs.body_transform(params, STAMP, "world", "abc12")
     assert tf.child_frame_id == "body_abc12" and tf.header.frame_id == "world"
     q = tf.transform.rotation
     from scipy.spatial.transform import Rotation

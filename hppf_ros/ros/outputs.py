@@ -44,7 +44,7 @@ from typing import Any
 import cv2
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Pose, PoseArray, TransformStamped
+from geometry_msgs.msg import Pose, PoseArray
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import ColorRGBA
@@ -56,7 +56,6 @@ from hppf_ros.joints import BONES, LEFT_JOINTS, RIGHT_JOINTS
 from hppf_ros.model.kinematics import BodyPose
 from hppf_ros.model.shape import N_PARTS, BodyShape
 from hppf_ros.ros.message_parts import colour, points, set_header, set_xyz, set_xyzw
-from hppf_ros.ros.rep155_outputs import body_transform
 
 MARKER_LIFETIME_S = 0.5
 JOINT_DIAMETER_M = 0.05
@@ -112,17 +111,6 @@ def no_joints(stamp_ns: int, frame_id: str) -> PoseArray:
     msg = PoseArray()
     set_header(msg.header, stamp_ns, frame_id)
     return msg
-
-
-def body_pose(params: np.ndarray, stamp_ns: int, world_frame: str,
-              body_id: str) -> TransformStamped:
-    """``~/body_pose``: world -> ``body_<id>``, the same transform as ``/tf`` carries.
-
-    REP-155's body root (mid-hips, x forward, z up) as
-    :func:`hppf_ros.ros.rep155_outputs.body_transform` builds it, so the pose, ``/tf`` and
-    the joint states (angles about the URDF's axes from that root) agree.
-    """
-    return body_transform(params, stamp_ns, world_frame, body_id)
 
 
 def _joint_colour(j: int) -> tuple[float, float, float]:

@@ -729,7 +729,7 @@ class TrackerNode(Node):
         self.markers_pub.publish(outputs.markers(
             estimate.joints15, pose, shape, estimate.part_confidence, stamp, world, body,
             reset=step.new_body))
-        self.body_pose_pub.publish(body_pose)  # the /tf transform: outputs.body_pose's
+        self.body_pose_pub.publish(body_pose)  # the transform /tf carries
         self.primitives_pub.publish(outputs.action_primitives(estimate.action_primitives,
                                                               stamp, body))
         for view in frame_set.views:
