@@ -276,16 +276,21 @@ def test_velocity_share_by_speed_in_diffusion_sigmas():
     assert _share(MotionModel(None, _cfg(velocity_probability=0.8)), v, arm) == 0.8
 
 
+def _velocity_moves(model: MotionModel, part: str, history: np.ndarray) -> np.ndarray:
+    """``(4000, 24)``: what ``model`` adds to 4000 still particles of ``part`` beyond the
+    diffusion alone (the same draws with no velocity move, seed 2)."""
+    off = MotionModel(None, dataclasses.replace(model.config, velocity_probability=0.0))
+    p = np.zeros((4000, N_PARAMS))
+    return (model.propagate(p, part, history, np.random.default_rng(2))
+            - off.propagate(p, part, history, np.random.default_rng(2)))
+
+
 def test_share_by_speed_moves_that_fraction_of_the_particles():
     # the elbow bends at 0.4 rad per frame, 4 arm sigmas: r0 = 8 gives half of 0.6
     h = _turning_history(0.2)
     cfg = dict(velocity_probability=0.6, diffusion_arm_rad=0.1)
     by_speed = MotionModel(None, _cfg(velocity_reference=8.0, **cfg))
-    off = MotionModel(None, _cfg(**{**cfg, "velocity_probability": 0.0}))
-    p = np.zeros((4000, N_PARAMS))
-    col = PARAM_INDEX["right_elbow_flexion"]
-    shift = (by_speed.propagate(p, "right_arm", h, np.random.default_rng(2))[:, col]
-             - off.propagate(p, "right_arm", h, np.random.default_rng(2))[:, col])
+    shift = _velocity_moves(by_speed, "right_arm", h)[:, PARAM_INDEX["right_elbow_flexion"]]
     moved = np.isclose(shift, 0.4)
     assert np.all(moved | np.isclose(shift, 0.0, atol=1e-12))
     assert 0.276 < moved.mean() < 0.324                  # binomial(4000, 0.3): +-0.022 at 3 sd
@@ -370,18 +375,12 @@ def test_torso_cap_moves_that_fraction_of_the_torso_particles():
     h = _turning_history(0.2)
     capped = MotionModel(None, _cfg(velocity_probability=0.9, velocity_reference=1.0,
                                     **_both(0.3)))
-    off = MotionModel(None, _cfg(velocity_probability=0.0))
-    p = np.zeros((4000, N_PARAMS))
-    col = PARAM_INDEX["body_yaw"]
-    shift = (capped.propagate(p, "torso", h, np.random.default_rng(2))[:, col]
-             - off.propagate(p, "torso", h, np.random.default_rng(2))[:, col])
+    shift = _velocity_moves(capped, "torso", h)[:, PARAM_INDEX["body_yaw"]]
     moved = np.isclose(shift, 0.2)
     assert np.all(moved | np.isclose(shift, 0.0, atol=1e-12))
     assert 0.276 < moved.mean() < 0.324                  # binomial(4000, 0.3): +-0.022 at 3 sd
     # the arm is not capped: 0.4 rad per frame, 4 sigmas, the full 0.9
-    col = PARAM_INDEX["right_elbow_flexion"]
-    arm = (capped.propagate(p, "right_arm", h, np.random.default_rng(2))[:, col]
-           - off.propagate(p, "right_arm", h, np.random.default_rng(2))[:, col])
+    arm = _velocity_moves(capped, "right_arm", h)[:, PARAM_INDEX["right_elbow_flexion"]]
     assert 0.876 < np.isclose(arm, 0.4).mean() < 0.924  # binomial(4000, 0.9): +-0.014
 
 
@@ -445,10 +444,7 @@ def test_heading_and_spine_caps_move_those_fractions_with_one_draw():
     h = _leaning_turn()
     capped = MotionModel(None, _cfg(velocity_probability=0.9, velocity_reference=1.0,
                                     velocity_torso_cap=0.3, velocity_spine_cap=0.6))
-    off = MotionModel(None, _cfg(velocity_probability=0.0))
-    p = np.zeros((4000, N_PARAMS))
-    shift = (capped.propagate(p, "torso", h, np.random.default_rng(2))
-             - off.propagate(p, "torso", h, np.random.default_rng(2)))
+    shift = _velocity_moves(capped, "torso", h)
     heading = np.isclose(shift[:, PARAM_INDEX["body_yaw"]], 0.2)
     tilt = np.isclose(shift[:, PARAM_INDEX["spine_tilt"]], 0.1)
     assert np.all(heading | np.isclose(shift[:, PARAM_INDEX["body_yaw"]], 0.0, atol=1e-12))
