@@ -96,7 +96,7 @@ CLIP_SEQUENCES: dict[str, tuple[tuple[str, ...], float, float, float]] = {
 }
 #: The full-length (>= 15 s) ones: the ``long`` experiment, its goals and plot.
 LONG_SEQUENCES: tuple[str, ...] = ("walking-long", "punching-long")
-#: The turning walk (the first join of ``walking-long``, 5.4 s): the ``turn`` experiment.
+#: The turning walk (the first join of ``walking-long``, 4.8 s): the ``turn`` experiment.
 TURN_SEQUENCES: tuple[str, ...] = ("walking-turn",)
 #: Suffix of a sequence name that renders it with realistic imaging.
 REALISTIC = "+realistic"
